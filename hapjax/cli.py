@@ -1,0 +1,54 @@
+"""The `hapjax` command line: a thin layer over the Python API.
+
+Each subcommand lives in its own module under `hapjax/commands/` and exposes
+`register(subparsers)`, which adds a parser whose `func(args)` runs it. Errors a user can
+cause (`HapjaxError`) become one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from hapjax import __version__
+from hapjax.errors import HapjaxError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like HapjaxError
+        sys.stderr.write(f"hapjax: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import hapjax.commands as pkg
+
+    parser = _Parser(prog="hapjax", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"hapjax {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for mod in sorted(m.name for m in pkgutil.iter_modules(pkg.__path__)):
+        importlib.import_module(f"hapjax.commands.{mod}").register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        rc = args.func(args)
+    except HapjaxError as e:
+        sys.stderr.write(f"hapjax: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("hapjax: interrupted; finished chunks are kept, rerun the same command to resume\n")
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the `hapjax` CLI, one module each (discovered automatically)."""

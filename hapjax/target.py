@@ -1,0 +1,129 @@
+"""π_tar: selection of the next touch target (paper Sec. V), one function per equation.
+
+Every function is pure, jit-able and works on any X×Y×Z grid; parameters are traced arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.special import betaln, xlogy
+
+#: Each map is clipped to [EPS, 1 − EPS] before its Beta log-density (SPEC, π_tar "Target").
+EPS = 1e-6
+
+
+def d_max(shape: tuple[int, int, int]) -> float:
+    """Largest distance between voxel centres, ‖shape − 1‖ (SPEC, inhibition)."""
+    return math.sqrt(sum((s - 1) ** 2 for s in shape))
+
+
+def log_theta(alpha, beta):
+    """log Θ, with Θ = 1 / max_{d∈[0,1]} d^(α−1)(1−d)^(β−1) (eq:inhibition_level_cell_v).
+
+    The maximum sits at d* = (α−1)/(α+β−2) for α, β ≥ 1.
+    """
+    dstar = (alpha - 1.0) / (alpha + beta - 2.0)
+    return -(xlogy(alpha - 1.0, dstar) + xlogy(beta - 1.0, 1.0 - dstar))
+
+
+def inhibition(d, alpha, beta):
+    """Inhibition of return I(d) = 1 − Θ d^(α−1)(1−d)^(β−1), eq:inhibition_level_cell_v.
+
+    The paper prints the exponent as 1−β; it is read as β−1 so that I ∈ [0, 1] (SPEC).
+
+    Args:
+      d: normalised distance ‖v − ô‖ / d_max, any shape, in [0, 1].
+      alpha, beta: inhibition shape parameters (paper: 1.01, 9).
+    """
+    logf = xlogy(alpha - 1.0, d) + xlogy(beta - 1.0, 1.0 - d) + log_theta(alpha, beta)
+    return 1.0 - jnp.exp(logf)
+
+
+def uncertainty(log_post):
+    """U = H(M) / max H(M) = H(M) / log N, eq:uncertainty_level_cell_v.
+
+    Args:
+      log_post: (..., N) normalised log posteriors.
+    """
+    p = jnp.exp(log_post)
+    h = -jnp.sum(p * log_post, axis=-1)
+    return h / math.log(log_post.shape[-1])
+
+
+def omega(log_post, a, b):
+    """Ω = (1 − (P(M=b) − P(M=a))) / 2, eq:omegaDetermination (1: surely a, 0: surely b).
+
+    Args:
+      log_post: (..., N) normalised log posteriors.
+      a, b: 0-based indices of the task materials (silicone M8 → 7, wood M10 → 9).
+    """
+    pa = jnp.exp(jnp.take(log_post, a, axis=-1))
+    pb = jnp.exp(jnp.take(log_post, b, axis=-1))
+    return (1.0 - (pb - pa)) * 0.5
+
+
+def _sobel_axis(padded, axis):
+    """3×3×3 Sobel response along `axis` of an edge-padded (X+2, Y+2, Z+2) array."""
+    out = padded
+    for ax in range(3):
+        n = out.shape[ax]
+        lo = jax.lax.slice_in_dim(out, 0, n - 2, axis=ax)
+        mid = jax.lax.slice_in_dim(out, 1, n - 1, axis=ax)
+        hi = jax.lax.slice_in_dim(out, 2, n, axis=ax)
+        out = hi - lo if ax == axis else lo + 2.0 * mid + hi
+    return out
+
+
+def saliency(omega_map):
+    """S = max(|s_x|, |s_y|, |s_z|) / 16, eq:ssDetermination.
+
+    s_i is the 3×3×3 Sobel response of the Ω map along axis i (derivative [−1, 0, 1] along i,
+    smoothing [1, 2, 1] along the other two, as scipy.ndimage.sobel), with edge-replicate padding.
+    16 is the largest one-axis response for Ω ∈ [0, 1], so S ∈ [0, 1] (s_norm = 16).
+
+    Args:
+      omega_map: (X, Y, Z) float array.
+    """
+    padded = jnp.pad(omega_map, 1, mode="edge")
+    s = [jnp.abs(_sobel_axis(padded, ax)) for ax in range(3)]
+    return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
+
+
+def log_beta(x, a, b):
+    """log of the Beta(a, b) density at x clipped to [EPS, 1 − EPS].
+
+    Used for P(I|O) = B(1, 2.5), P(U|O) = B(4, 1), P(S|O,T) = B(3, 1) (paper Sec. V-C).
+    """
+    x = jnp.clip(x, EPS, 1.0 - EPS)
+    return (a - 1.0) * jnp.log(x) + (b - 1.0) * jnp.log1p(-x) - betaln(a, b)
+
+
+def log_target_posterior(I, U, S, params):
+    """log P(O | t, s, i, u) up to a constant: sum of the three Beta log-densities, eq:equationMain.
+
+    P(t) is constant and dropped. `params` carries beta_I_a, beta_I_b, beta_U_a, beta_U_b,
+    beta_S_a, beta_S_b.
+    """
+    return (log_beta(I, params.beta_I_a, params.beta_I_b)
+            + log_beta(U, params.beta_U_a, params.beta_U_b)
+            + log_beta(S, params.beta_S_a, params.beta_S_b))
+
+
+def select_target(log_score, key=None):
+    """ô = argmax_v of the score over the flattened grid, eq:equationMain.
+
+    Ties go to the lowest flat C-order index (argmax semantics); with a key, uniformly at random
+    among the tied maxima (the SPEC's tie-breaking variant).
+
+    Returns:
+      int32 flat index.
+    """
+    flat = log_score.reshape(-1)
+    if key is None:
+        return jnp.argmax(flat).astype(jnp.int32)
+    tied = flat == jnp.max(flat)
+    r = jax.random.uniform(key, flat.shape)
+    return jnp.argmax(jnp.where(tied, r, -1.0)).astype(jnp.int32)
