@@ -77,6 +77,17 @@ def _sobel_axis(padded, axis):
     return out
 
 
+def _sobel_axis2(padded, axis):
+    out = padded
+    for ax in range(2):
+        n = out.shape[ax]
+        lo = jax.lax.slice_in_dim(out, 0, n - 2, axis=ax)
+        mid = jax.lax.slice_in_dim(out, 1, n - 1, axis=ax)
+        hi = jax.lax.slice_in_dim(out, 2, n, axis=ax)
+        out = hi - lo if ax == axis else lo + 2.0 * mid + hi
+    return out
+
+
 def saliency(omega_map):
     """S = max(|s_x|, |s_y|, |s_z|) / 16, eq:ssDetermination.
 
@@ -87,6 +98,16 @@ def saliency(omega_map):
     Args:
       omega_map: (X, Y, Z) float array.
     """
+    if omega_map.shape[2] == 1:
+        # A one-voxel-thick grid: with replicate padding s_z = 0 and the z smoothing is
+        # (p + 2p) + p. Same operations in the same order as the 3-D path (bitwise equal), on a
+        # 2-D layout whose minor axis is Y instead of a size-1 Z.
+        padded = jnp.pad(omega_map[:, :, 0], 1, mode="edge")
+        s = []
+        for ax in range(2):
+            q = _sobel_axis2(padded, ax)
+            s.append(jnp.abs((q + 2.0 * q) + q))
+        return (jnp.maximum(s[0], s[1]) / 16.0)[:, :, None]
     padded = jnp.pad(omega_map, 1, mode="edge")
     s = [jnp.abs(_sobel_axis(padded, ax)) for ax in range(3)]
     return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
@@ -122,8 +143,11 @@ def select_target(log_score, key=None):
       int32 flat index.
     """
     flat = log_score.reshape(-1)
-    if key is None:
-        return jnp.argmax(flat).astype(jnp.int32)
     tied = flat == jnp.max(flat)
-    r = jax.random.uniform(key, flat.shape)
-    return jnp.argmax(jnp.where(tied, r, -1.0)).astype(jnp.int32)
+    if key is not None:
+        r = jax.random.uniform(key, flat.shape)
+        tied = tied & (r == jnp.max(jnp.where(tied, r, -1.0)))
+    # first index among the maxima: two vectorisable reductions (faster than a variadic argmax
+    # on CPU), identical to jnp.argmax for finite scores
+    idx = jnp.arange(flat.shape[0], dtype=jnp.int32)
+    return jnp.min(jnp.where(tied, idx, flat.shape[0])).astype(jnp.int32)
