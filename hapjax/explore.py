@@ -101,7 +101,7 @@ def _select(score, config, key, j):
     return tar.select_target(score, tie_key)
 
 
-def _finish(scenario, l, gamma, n_cov, params, ys, trace):
+def _finish(scenario, l, gamma, n_cov, ys, params, trace):
     covered = n_cov.astype(jnp.float32) >= params.stop_coverage * scenario.n_benchmark.astype(jnp.float32)
     lf = jnp.maximum(l, 1).astype(jnp.float32)
     res = TrialResult(l=l, gamma=gamma, gamma_per_l=gamma / lf, covered=covered)
@@ -173,8 +173,42 @@ def trial(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: 
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt)
         return ns, ((v, ec, active) if trace else None)
 
-    s, ys = jax.lax.scan(step, init, jnp.arange(config.horizon))
-    return _finish(scenario, s["l"], s["gamma"], s["n_cov"], params, ys, trace)
+    return _finish(scenario, *_run_steps(step, init, config.horizon, trace), params, trace)
+
+
+#: Touches per scan block of the fast kernel; the batch stops after the block in which its
+#: last trial stopped (the remaining steps of a `lax.scan` over the full horizon would all be
+#: masked no-ops, so the result is the same as one scan of `horizon` steps).
+BLOCK = 8
+
+
+def _run_steps(step, init, horizon, trace):
+    """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done.
+
+    Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon`.
+    """
+    n_blocks = -(-horizon // BLOCK)
+    if trace:
+        _, y0 = jax.eval_shape(step, init, jnp.int32(0))
+        bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n_blocks * BLOCK,) + a.shape, a.dtype), y0)
+    else:
+        bufs = None
+
+    def body(carry):
+        s, b, bufs = carry
+        s, ys = jax.lax.scan(step, s, b * BLOCK + jnp.arange(BLOCK))
+        if trace:
+            bufs = jax.tree_util.tree_map(
+                lambda buf, y: jax.lax.dynamic_update_slice_in_dim(buf, y, b * BLOCK, 0), bufs, ys)
+        return s, b + 1, bufs
+
+    def cond(carry):
+        s, b, _ = carry
+        return (b < n_blocks) & ~s["done"]
+
+    s, _, bufs = jax.lax.while_loop(cond, body, (init, jnp.int32(0), bufs))
+    ys = jax.tree_util.tree_map(lambda a: a[:horizon], bufs) if trace else None
+    return s["l"], s["gamma"], s["n_cov"], ys
 
 
 def dense_maps(table, scenario, params, loglik, visit_time, last, config):
@@ -237,7 +271,7 @@ def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams,
         return ns, ((v, ec, active) if trace else None)
 
     s, ys = jax.lax.scan(step, init, jnp.arange(config.horizon))
-    return _finish(scenario, s["l"], s["gamma"], s["n_cov"], params, ys, trace)
+    return _finish(scenario, s["l"], s["gamma"], s["n_cov"], ys, params, trace)
 
 
 KERNELS = {"fast": trial, "dense": trial_dense}
