@@ -274,6 +274,127 @@ def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams,
     return _finish(scenario, s["l"], s["gamma"], s["n_cov"], ys, params, trace)
 
 
+def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
+                 config: ExploreConfig = ExploreConfig(), trace: bool = False) -> TrialResult:
+    """A batch of trials with the batch on the minor axis: maps are (V, B), so every per-voxel
+    operation and the argmax reduction vectorise across trials. Same arithmetic as `trial`
+    (and `trial_dense`), touch for touch.
+
+    Args:
+      params: ExploreParams with leaves of shape (B,).
+      keys: (B,) trial keys.
+
+    Returns:
+      TrialResult with a leading batch axis (B,).
+    """
+    shape = scenario.shape
+    X, Y, Z = shape
+    V, N, B = scenario.materials.size, table.n, keys.shape[0]
+    lanes = jnp.arange(B)
+    a, b = scenario.task[0], scenario.task[1]
+    coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)                   # (V, 3)
+    d2max = (X - 1) ** 2 + (Y - 1) ** 2 + (Z - 1) ** 2
+    # log P(I|O) as a function of the integer squared distance, one column per trial
+    d = jnp.sqrt(jnp.arange(d2max + 1, dtype=jnp.float32))[:, None] / tar.d_max(shape)
+    LI_tab = tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b)
+    LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)       # (B,)
+    nearest = config.fill == "nearest"
+    mats = scenario.materials.reshape(-1)
+    distb = scenario.dist_benchmark.reshape(-1)
+    bench_p = jnp.pad(scenario.benchmark, 1)
+    n_bench = scenario.n_benchmark.astype(jnp.float32)
+
+    init = dict(
+        loglik=jnp.zeros((V, N, B), jnp.float32),
+        LU=jnp.broadcast_to(LU_one, (V, B)).astype(jnp.float32),
+        omega_fill=jnp.full((V, B), 0.5, jnp.float32),
+        owner=jnp.full((V, B), -1, jnp.int32),
+        mindist=jnp.full((V, B), jnp.inf, jnp.float32),
+        covered=jnp.zeros(tuple(s + 2 for s in shape) + (B,), bool),
+        n_cov=jnp.zeros((B,), jnp.int32), l=jnp.zeros((B,), jnp.int32),
+        gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
+        target=jnp.broadcast_to(flat_index(scenario.start, shape).astype(jnp.int32), (B,)),
+    )
+
+    def step(s, j):
+        v = s["target"]                                            # (B,)
+        active = ~s["done"]
+        ec = jax.vmap(lambda k, m, lam: per.sense(jax.random.fold_in(k, j), table, m, lam))(
+            keys, mats[v], params.noise)                           # (B, 2)
+        ll = jax.vmap(lambda q: per.log_likelihood(table, q[0], q[1]))(ec)   # (B, N)
+        row = s["loglik"][v, :, lanes] + ll                        # (B, N)
+        lp = per.normalize(row)
+        Uv, Ov = tar.uncertainty(lp), tar.omega(lp, a, b)
+        loglik = s["loglik"].at[v, :, lanes].set(row)
+        LU = s["LU"].at[v, lanes].set(tar.log_beta(Uv, params.beta_U_a, params.beta_U_b))
+        xyz = coords[v]                                            # (B, 3)
+        # squared distances, exact small integers
+        dq = coords[:, None, :] - xyz[None, :, :]                  # (V, B, 3)
+        d2i = jnp.sum(dq * dq, axis=-1)                            # (V, B) int32
+        if nearest:
+            d2 = d2i.astype(jnp.float32)
+            closer = d2 < s["mindist"]
+            owner = jnp.where(closer, v[None, :], s["owner"])
+            mindist = jnp.where(closer, d2, s["mindist"])
+            omega_fill = jnp.where(owner == v[None, :], Ov[None, :], s["omega_fill"])
+        else:
+            owner, mindist = s["owner"], s["mindist"]
+            omega_fill = s["omega_fill"].at[v, lanes].set(Ov)
+        S = tar.saliency(omega_fill.reshape(shape + (B,))).reshape(V, B)
+        LI = jnp.take_along_axis(LI_tab, d2i, axis=0)              # (V, B)
+        score = LI + LU + tar.log_beta(S, params.beta_S_a, params.beta_S_b)
+        best = jnp.max(score, axis=0, keepdims=True)
+        tied = score == best
+        if config.tie == "random":
+            r = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(jax.random.fold_in(k, j), 1), (V,)))(keys).T
+            tied = tied & (r == jnp.max(jnp.where(tied, r, -1.0), axis=0, keepdims=True))
+        nxt = jnp.min(jnp.where(tied, jnp.arange(V, dtype=jnp.int32)[:, None], V), axis=0).astype(jnp.int32)
+        # stop rule: benchmark voxels within Chebyshev 1 of v, in the 3×3×3 window (padded grid)
+        win = jax.vmap(lambda c, q: (jax.lax.dynamic_slice(bench_p, q, (3, 3, 3)),
+                                     jax.lax.dynamic_slice(c, q, (3, 3, 3))), in_axes=(3, 0))
+        win_b, win_c = win(s["covered"], xyz)                      # (B, 3, 3, 3)
+        new = win_b & ~win_c
+        n_cov = s["n_cov"] + jnp.where(active, jnp.sum(new, axis=(1, 2, 3), dtype=jnp.int32), 0)
+        upd = win_c | (win_b & active[:, None, None, None])
+        covered = jax.vmap(lambda c, u, q: jax.lax.dynamic_update_slice(c, u, q), in_axes=(3, 0, 0),
+                           out_axes=3)(s["covered"], upd, xyz)
+        l = s["l"] + active.astype(jnp.int32)
+        gamma = s["gamma"] + jnp.where(active, distb[v], 0.0)
+        stop = n_cov.astype(jnp.float32) >= params.stop_coverage * n_bench
+        done = s["done"] | (active & (stop | (l >= params.max_touches)))
+        ns = dict(loglik=loglik, LU=LU, omega_fill=omega_fill, owner=owner, mindist=mindist,
+                  covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt)
+        return ns, ((v, ec, active) if trace else None)
+
+    n_blocks = -(-config.horizon // BLOCK)
+    if trace:
+        _, y0 = jax.eval_shape(step, init, jnp.int32(0))
+        bufs = jax.tree_util.tree_map(lambda q: jnp.zeros((n_blocks * BLOCK,) + q.shape, q.dtype), y0)
+    else:
+        bufs = None
+
+    def body(carry):
+        s, blk, bufs = carry
+        s, ys = jax.lax.scan(step, s, blk * BLOCK + jnp.arange(BLOCK))
+        if trace:
+            bufs = jax.tree_util.tree_map(
+                lambda buf, y: jax.lax.dynamic_update_slice_in_dim(buf, y, blk * BLOCK, 0), bufs, ys)
+        return s, blk + 1, bufs
+
+    s, _, bufs = jax.lax.while_loop(lambda c: (c[1] < n_blocks) & ~jnp.all(c[0]["done"]), body,
+                                    (init, jnp.int32(0), bufs))
+    covered = s["n_cov"].astype(jnp.float32) >= params.stop_coverage * n_bench
+    lf = jnp.maximum(s["l"], 1).astype(jnp.float32)
+    res = TrialResult(l=s["l"], gamma=s["gamma"], gamma_per_l=s["gamma"] / lf, covered=covered)
+    if trace:
+        v, ec, act = (jax.tree_util.tree_map(lambda q: jnp.moveaxis(q[:config.horizon], 0, 1), x) for x in bufs)
+        res = TrialResult(l=res.l, gamma=res.gamma, gamma_per_l=res.gamma_per_l, covered=covered,
+                          path=v, e=ec[..., 0], c=ec[..., 1], active=act)
+    return res
+
+
+#: "fast": per-trial incremental kernel, vmapped (batch-major); "minor": the same arithmetic with
+#: the batch on the minor axis (`trials_minor`); "dense": the reference.
 KERNELS = {"fast": trial, "dense": trial_dense}
 
 
@@ -287,6 +408,8 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
       params: ExploreParams whose leaves have shape (B,) (one setting per batch element).
       keys: (B,) trial keys, each fold_in(fold_in(seed, setting), trial).
     """
+    if kernel == "minor":
+        return trials_minor(table, scenario, params, keys, config, trace)
     f = KERNELS[kernel]
     return jax.vmap(lambda p, k: f(table, scenario, p, k, config, trace))(params, keys)
 

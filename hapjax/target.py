@@ -13,6 +13,8 @@ from jax.scipy.special import betaln, xlogy
 
 #: Each map is clipped to [EPS, 1 − EPS] before its Beta log-density (SPEC, π_tar "Target").
 EPS = 1e-6
+#: Ω is kept on this grid (see `omega`).
+OMEGA_GRID = 2.0**20
 
 
 def d_max(shape: tuple[int, int, int]) -> float:
@@ -56,36 +58,36 @@ def uncertainty(log_post):
 def omega(log_post, a, b):
     """Ω = (1 − (P(M=b) − P(M=a))) / 2, eq:omegaDetermination (1: surely a, 0: surely b).
 
+    Ω is rounded to a multiple of 2^-20 (an error ≤ 4.8e-7, below the 1e-6 clip of the maps):
+    every Sobel sum of such values is then exact in float32, so S — and so the argmax among
+    voxels of mathematically equal saliency — is bitwise the same in every kernel and layout.
+
     Args:
       log_post: (..., N) normalised log posteriors.
       a, b: 0-based indices of the task materials (silicone M8 → 7, wood M10 → 9).
     """
     pa = jnp.exp(jnp.take(log_post, a, axis=-1))
     pb = jnp.exp(jnp.take(log_post, b, axis=-1))
-    return (1.0 - (pb - pa)) * 0.5
+    return jnp.round(((1.0 - (pb - pa)) * 0.5) * OMEGA_GRID) / OMEGA_GRID
 
 
-def _sobel_axis(padded, axis):
-    """3×3×3 Sobel response along `axis` of an edge-padded (X+2, Y+2, Z+2) array."""
+def _sobel_axis(padded, axis, n_spatial=3):
+    """Sobel response along spatial `axis` of an array edge-padded by 1 on its first `n_spatial`
+    axes (trailing axes, e.g. a batch, are carried along)."""
     out = padded
-    for ax in range(3):
+    for ax in range(n_spatial):
         n = out.shape[ax]
         lo = jax.lax.slice_in_dim(out, 0, n - 2, axis=ax)
         mid = jax.lax.slice_in_dim(out, 1, n - 1, axis=ax)
         hi = jax.lax.slice_in_dim(out, 2, n, axis=ax)
-        out = hi - lo if ax == axis else lo + 2.0 * mid + hi
+        # additions only (mid + mid, not 2·mid): no multiply-add the compiler could contract
+        # into an FMA in one fusion and not in another, so every kernel gets the same bits
+        out = hi - lo if ax == axis else (lo + (mid + mid)) + hi
     return out
 
 
-def _sobel_axis2(padded, axis):
-    out = padded
-    for ax in range(2):
-        n = out.shape[ax]
-        lo = jax.lax.slice_in_dim(out, 0, n - 2, axis=ax)
-        mid = jax.lax.slice_in_dim(out, 1, n - 1, axis=ax)
-        hi = jax.lax.slice_in_dim(out, 2, n, axis=ax)
-        out = hi - lo if ax == axis else lo + 2.0 * mid + hi
-    return out
+def _edge_pad(x, n_spatial):
+    return jnp.pad(x, [(1, 1)] * n_spatial + [(0, 0)] * (x.ndim - n_spatial), mode="edge")
 
 
 def saliency(omega_map):
@@ -96,19 +98,22 @@ def saliency(omega_map):
     16 is the largest one-axis response for Ω ∈ [0, 1], so S ∈ [0, 1] (s_norm = 16).
 
     Args:
-      omega_map: (X, Y, Z) float array.
+      omega_map: (X, Y, Z) float array, or (X, Y, Z, B) for a batch on the minor axis.
+
+    Returns:
+      S with the shape of omega_map.
     """
     if omega_map.shape[2] == 1:
         # A one-voxel-thick grid: with replicate padding s_z = 0 and the z smoothing is
-        # (p + 2p) + p. Same operations in the same order as the 3-D path (bitwise equal), on a
-        # 2-D layout whose minor axis is Y instead of a size-1 Z.
-        padded = jnp.pad(omega_map[:, :, 0], 1, mode="edge")
+        # (p + (p + p)) + p. Same operations in the same order as the 3-D path (bitwise equal), on a
+        # 2-D layout whose minor axis is Y (or the batch) instead of a size-1 Z.
+        padded = _edge_pad(omega_map[:, :, 0], 2)
         s = []
         for ax in range(2):
-            q = _sobel_axis2(padded, ax)
-            s.append(jnp.abs((q + 2.0 * q) + q))
+            q = _sobel_axis(padded, ax, 2)
+            s.append(jnp.abs((q + (q + q)) + q))
         return (jnp.maximum(s[0], s[1]) / 16.0)[:, :, None]
-    padded = jnp.pad(omega_map, 1, mode="edge")
+    padded = _edge_pad(omega_map, 3)
     s = [jnp.abs(_sobel_axis(padded, ax)) for ax in range(3)]
     return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
 
