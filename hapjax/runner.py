@@ -1,0 +1,371 @@
+"""Trustworthy chunked runs: atomic chunk files, a manifest, resume, provenance.
+
+Generic: a run is a resolved config (a JSON-able dict whose hash names the run) and a number of
+chunks; `compute(i)` returns chunk `i` as a dict of NumPy arrays. No JAX model, no plotting.
+
+Layout of a run folder `DIR`:
+
+- `DIR/config.yaml` — the resolved config (what the hash covers), written before any chunk.
+- `DIR/.chunks/chunk_{i:06d}.npy` — chunk `i`, one structured NumPy array (one field per output),
+  written to a temporary file and moved into place with `os.replace`, so a chunk file is either
+  absent or complete.
+- `DIR/.chunks/manifest.json` — `{"format", "config_hash", "n_chunks", "chunk_size", "done"}`,
+  rewritten atomically after each chunk. With several JAX processes each one writes
+  `manifest.p{k}.json` for the chunks it owns and the done set is their union.
+- `DIR/provenance.json` — seed, versions, git commit, devices, wall time. Kept apart so that the
+  result files are byte-identical across runs, chunk sizes and device counts.
+
+Resume: a rerun with the same config skips the chunks the manifest lists (a chunk file that was
+moved into place just before a `kill -9` but is not yet listed is simply computed again and
+replaced by identical bytes), so no chunk is ever counted twice. A different config in the same
+folder is refused (`HapjaxError`, exit 2) unless `overwrite`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from hapjax.errors import HapjaxError
+
+FORMAT = "hapjax-chunks/1"
+CHUNK_DIR = ".chunks"
+MANIFEST = "manifest.json"
+CONFIG_FILE = "config.yaml"
+PROVENANCE_FILE = "provenance.json"
+#: What `overwrite` may delete in a run folder (never anything else).
+OWNED = (CHUNK_DIR, CONFIG_FILE, PROVENANCE_FILE, "results.csv", "trials")
+
+
+# ----------------------------------------------------------------------------- atomic files
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write `data` to `path` via a temporary file in the same folder and `os.replace`."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def config_hash(config: dict) -> str:
+    """sha256 of the canonical JSON of `config` (sorted keys; lists keep their order)."""
+    blob = json.dumps(config, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def dump_yaml(config: dict) -> str:
+    import yaml
+
+    return yaml.safe_dump(config, sort_keys=False, allow_unicode=True, default_flow_style=None,
+                          width=100)
+
+
+# ----------------------------------------------------------------------------- chunk arrays
+
+def pack(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """Pack same-length arrays (n, ...) into one structured array (n,) — one field each."""
+    names = list(arrays)
+    n = {len(a) for a in arrays.values()}
+    if len(n) != 1:
+        raise ValueError(f"chunk arrays differ in length: { {k: len(v) for k, v in arrays.items()} }")
+    dtype = [(k, np.asarray(v).dtype, np.asarray(v).shape[1:]) for k, v in arrays.items()]
+    out = np.empty(n.pop(), dtype=dtype)
+    for k in names:
+        out[k] = arrays[k]
+    return out
+
+
+def unpack(rec: np.ndarray) -> dict[str, np.ndarray]:
+    return {k: np.ascontiguousarray(rec[k]) for k in rec.dtype.names}
+
+
+# ----------------------------------------------------------------------------- processes
+
+def process_info() -> tuple[int, int]:
+    """(process_index, process_count) of JAX, (0, 1) if JAX is not importable or not set up."""
+    try:
+        import jax
+
+        return int(jax.process_index()), int(jax.process_count())
+    except Exception:  # pragma: no cover - jax is a dependency; keep the runner generic
+        return 0, 1
+
+
+def _barrier(name: str) -> None:  # pragma: no cover - multi-host only, untested here
+    from jax.experimental import multihost_utils
+
+    multihost_utils.sync_global_devices(name)
+
+
+# ----------------------------------------------------------------------------- the run folder
+
+@dataclass
+class ChunkStore:
+    """One run folder: its resolved config, its chunk files and manifest(s).
+
+    Attributes:
+      out: the run folder.
+      config: resolved config; its hash identifies the run (chunk size is not part of it).
+      n_chunks: number of chunks (0 for a folder that only holds sub-runs).
+      chunk_size: items per chunk, recorded so that a resume uses the same chunk boundaries.
+      process_index, process_count: this JAX process and how many there are.
+    """
+
+    out: Path
+    config: dict
+    n_chunks: int
+    chunk_size: int = 0
+    process_index: int = 0
+    process_count: int = 1
+    hash: str = field(init=False)
+
+    def __post_init__(self):
+        self.out = Path(self.out)
+        self.hash = config_hash(self.config)
+
+    # -- paths
+    @property
+    def chunk_dir(self) -> Path:
+        return self.out / CHUNK_DIR
+
+    def chunk_path(self, i: int) -> Path:
+        return self.chunk_dir / f"chunk_{i:06d}.npy"
+
+    @property
+    def manifest_path(self) -> Path:
+        name = MANIFEST if self.process_count == 1 else f"manifest.p{self.process_index}.json"
+        return self.chunk_dir / name
+
+    def _manifests(self) -> list[dict]:
+        if not self.chunk_dir.is_dir():
+            return []
+        docs = []
+        for p in sorted(self.chunk_dir.glob("manifest*.json")):
+            try:
+                docs.append(json.loads(p.read_text()))
+            except (OSError, ValueError):
+                raise HapjaxError(f"{p}: unreadable manifest; rerun with --overwrite to start afresh") from None
+        return docs
+
+    # -- checks (no writes)
+    def check(self, overwrite: bool = False) -> str:
+        """Decide what to do with the folder, writing nothing.
+
+        Returns:
+          'new' (absent or empty folder), 'resume' (same config), or 'overwrite'.
+
+        Raises:
+          HapjaxError: the folder holds another run (or foreign files) and `overwrite` is False,
+            or an unfinished run with a different chunk size.
+        """
+        if self.out.exists() and not self.out.is_dir():
+            raise HapjaxError(f"--out {str(self.out)!r} exists and is not a folder")
+        if not self.out.exists() or not any(self.out.iterdir()):
+            return "new"
+        if overwrite:
+            return "overwrite"
+        docs = self._manifests()
+        if not docs:
+            # A start cut short before its manifest, or a run whose chunks were deleted: safe to
+            # (re)start only if everything there is ours and of this very config.
+            cfg = self.out / CONFIG_FILE
+            ours = all(p.name in OWNED or p.suffix == ".png"
+                       or (p.name.startswith(".") and p.name.endswith(".tmp"))
+                       for p in self.out.iterdir())
+            if ours and (not cfg.exists() or cfg.read_text() == dump_yaml(self.config)):
+                return "overwrite"
+            raise HapjaxError(f"--out {str(self.out)!r} exists, is not empty and holds no hapjax run "
+                              f"(no {CHUNK_DIR}/{MANIFEST}); choose another folder or pass --overwrite")
+        old = {d.get("config_hash") for d in docs}
+        if old != {self.hash}:
+            raise HapjaxError(f"--out {str(self.out)!r} holds a run of a different config "
+                              f"(hash {sorted(old)[0][:12]}, this command {self.hash[:12]}; see its "
+                              f"{CONFIG_FILE}); use another --out, or --overwrite to replace it")
+        done = self._done_from(docs)
+        sizes = {d.get("chunk_size") for d in docs}
+        if len(done) < self.n_chunks and sizes != {self.chunk_size}:
+            raise HapjaxError(f"--out {str(self.out)!r} holds an unfinished run with --chunk "
+                              f"{sorted(sizes)[0]}; rerun with --chunk {sorted(sizes)[0]} to resume, "
+                              "or --overwrite to start afresh")
+        return "resume"
+
+    @staticmethod
+    def _done_from(docs) -> set[int]:
+        done: set[int] = set()
+        for d in docs:
+            done.update(int(i) for i in d.get("done", []))
+        return done
+
+    # -- writes
+    def prepare(self, overwrite: bool = False) -> set[int]:
+        """Create or reopen the folder; returns the set of chunks already done (all processes)."""
+        state = self.check(overwrite)
+        if state == "overwrite":
+            self.clear()
+        self.chunk_dir.mkdir(parents=True, exist_ok=True)
+        if self.process_count == 1:
+            self.remove_temps()
+        self._done = self._done_from(self._manifests()) if state == "resume" else set()
+        self._mine = {i for i in self._done if self.mine(i)}
+        self._write_manifest()          # first, so that the folder is recognised as a run
+        cfg = self.out / CONFIG_FILE
+        text = dump_yaml(self.config)
+        if self.process_index == 0 and (not cfg.exists() or cfg.read_text() != text):
+            atomic_write_text(cfg, text)
+        return set(self._done)
+
+    def remove_temps(self) -> None:
+        """Delete temporary files a killed run left behind (their final files were never made)."""
+        for d in (self.out, self.chunk_dir, self.out / "trials"):
+            if d.is_dir():
+                for p in d.glob(".*.tmp"):
+                    p.unlink(missing_ok=True)
+
+    def clear(self) -> None:
+        """Remove what a run writes (OWNED names, plots, sub-run folders with a manifest)."""
+        for name in OWNED:
+            p = self.out / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+        for p in self.out.glob("*.png"):
+            p.unlink()
+        for p in self.out.iterdir():
+            if p.is_dir() and (p / CHUNK_DIR).is_dir():
+                shutil.rmtree(p)
+
+    def _write_manifest(self) -> None:
+        doc = {"format": FORMAT, "config_hash": self.hash, "n_chunks": self.n_chunks,
+               "chunk_size": self.chunk_size, "done": sorted(self._mine)}
+        atomic_write_text(self.manifest_path, json.dumps(doc, indent=1) + "\n")
+
+    def save(self, i: int, arrays: dict[str, np.ndarray]) -> None:
+        """Write chunk `i` atomically, then record it in the manifest (atomically too)."""
+        rec = pack(arrays)
+        import io
+
+        buf = io.BytesIO()
+        np.save(buf, rec, allow_pickle=False)
+        atomic_write_bytes(self.chunk_path(i), buf.getvalue())
+        self._done.add(i)
+        self._mine.add(i)
+        self._write_manifest()
+
+    def load(self, i: int) -> dict[str, np.ndarray]:
+        return unpack(np.load(self.chunk_path(i), allow_pickle=False))
+
+    def mine(self, i: int) -> bool:
+        """Chunk `i` belongs to this process (round robin over JAX processes)."""
+        return i % self.process_count == self.process_index
+
+    def pending(self) -> list[int]:
+        return [i for i in range(self.n_chunks) if self.mine(i) and i not in self._done]
+
+    def sync(self) -> set[int]:
+        """After all processes finished their chunks: wait for them and reread the done set."""
+        if self.process_count > 1:  # pragma: no cover - multi-host only
+            _barrier(f"hapjax-{self.hash[:16]}")
+        self._done = self._done_from(self._manifests())
+        missing = sorted(set(range(self.n_chunks)) - self._done)
+        if missing:
+            raise HapjaxError(f"{self.out}: chunks {missing[:5]} are missing after the run")
+        return set(self._done)
+
+
+def run_chunks(store: ChunkStore, compute: Callable[[int], dict], sizes: Callable[[int], int],
+               progress: bool = True, desc: str | None = None) -> None:
+    """Compute and save every pending chunk of this process, with a tqdm bar on stderr.
+
+    Args:
+      store: a prepared ChunkStore.
+      compute: chunk index -> dict of arrays (its items).
+      sizes: chunk index -> number of items (for the bar's trial count and ETA).
+      progress: show the bar (off for --quiet).
+      desc: label of the bar.
+    """
+    from tqdm import tqdm
+
+    mine = [i for i in range(store.n_chunks) if store.mine(i)]
+    todo = store.pending()
+    total = sum(sizes(i) for i in mine)
+    done = total - sum(sizes(i) for i in todo)
+    with tqdm(total=total, initial=done, unit="trial", desc=desc, disable=not progress,
+              file=sys.stderr, dynamic_ncols=True, smoothing=0.1) as bar:
+        for i in todo:
+            store.save(i, compute(i))
+            bar.update(sizes(i))
+
+
+# ----------------------------------------------------------------------------- provenance
+
+def git_commit(path: str | Path | None = None) -> str | None:
+    """`git rev-parse HEAD` of the folder holding hapjax (None without git or outside a repo)."""
+    here = Path(path) if path else Path(__file__).resolve().parent
+    try:
+        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
+                           timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 and r.stdout.strip() else None
+
+
+def provenance(config_hash_: str, seed: int | None, wall_s: float, extra: dict | None = None) -> dict:
+    """Versions, commit, devices and timing of a run (everything that may differ between runs)."""
+    import platform
+
+    import hapjax
+
+    doc = {"hapjax": hapjax.__version__, "python": platform.python_version(),
+           "numpy": np.__version__, "git_commit": git_commit(), "seed": seed,
+           "config_hash": config_hash_, "wall_time_s": round(float(wall_s), 3),
+           "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "argv": list(sys.argv)}
+    try:
+        import jax
+        import jaxlib
+
+        doc.update(jax=jax.__version__, jaxlib=jaxlib.__version__,
+                   backend=jax.default_backend(), local_devices=jax.local_device_count(),
+                   devices=jax.device_count(), process_index=jax.process_index(),
+                   process_count=jax.process_count())
+    except Exception:  # pragma: no cover
+        pass
+    doc.update(extra or {})
+    return doc
+
+
+def write_provenance(out: str | Path, doc: dict) -> None:
+    atomic_write_text(Path(out) / PROVENANCE_FILE, json.dumps(doc, indent=1, sort_keys=True) + "\n")
