@@ -42,7 +42,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-from importlib import resources
 from pathlib import Path
 
 import jax
@@ -52,6 +51,7 @@ import optax
 from scipy.stats import chi2, norm, qmc
 
 from hapjax.materials import MATERIAL_NAMES, NUMERIC, MaterialTable
+from hapjax.confusion import paper_confusion, row_freq, row_tv  # noqa: F401
 from hapjax.perception import classify_trial, noisy_std
 
 #: Samples per trial in the paper's second table (k = 0 … 4).
@@ -60,38 +60,17 @@ K_SAMPLES = 5
 RATIO_BOUNDS = (0.01, 10.0)
 #: μ may range over 10^±MU_SPREAD_DECADES around the feature scale before it is penalised.
 MU_SPREAD_DECADES = 3.0
-#: Paper files (rows = true material, columns = perceived, counts).
-PAPER_FILES = {"k0": "confusion_k0.csv", "k4": "confusion_k4.csv"}
 
 
 def load_paper_confusions() -> tuple[np.ndarray, np.ndarray]:
-    """The paper's Table I confusion counts.
-
-    Returns:
-      (counts_k0, counts_k4): (10, 10) int arrays, rows = true material, columns = perceived,
-      after 1 sample and after 5 samples.
-    """
-    out = []
-    for key in ("k0", "k4"):
-        text = resources.files("hapjax.data").joinpath("paper", PAPER_FILES[key]).read_text()
-        rows = [line.split(",") for line in text.strip().splitlines()[1:]]
-        out.append(np.asarray([[int(v) for v in r[1:]] for r in rows], np.int64))
-    return out[0], out[1]
-
-
-def _row_freq(counts: np.ndarray) -> np.ndarray:
-    counts = np.asarray(counts, np.float64)
-    return counts / counts.sum(axis=1, keepdims=True)
-
-
-def row_tv(counts: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per-row total-variation distance ½Σ|p - q| between two confusion tables (counts or freqs)."""
-    return 0.5 * np.abs(_row_freq(counts) - _row_freq(reference)).sum(axis=1)
+    """The paper's Table I confusion counts: (counts_k0, counts_k4), (10, 10) int arrays, rows =
+    true material, columns = perceived, after 1 sample and after 5 samples."""
+    return paper_confusion(1), paper_confusion(5)
 
 
 def recognition(counts: np.ndarray) -> float:
     """Average recognition rate: mean over rows of the diagonal row frequency."""
-    return float(np.mean(np.diag(_row_freq(counts))))
+    return float(np.mean(np.diag(row_freq(counts))))
 
 
 # --------------------------------------------------------------------------- exact evaluation
@@ -358,8 +337,8 @@ def fit_table(seed: int = 0, *, noise: float = 0.5, loss: str = "tv", eps: float
     t_begin = time.perf_counter()
     say = log or (lambda msg: None)
     counts0, counts4 = load_paper_confusions()
-    target0 = jnp.asarray(_row_freq(counts0), jnp.float32)
-    target4 = jnp.asarray(_row_freq(counts4), jnp.float32)
+    target0 = jnp.asarray(row_freq(counts0), jnp.float32)
+    target4 = jnp.asarray(row_freq(counts4), jnp.float32)
     lam = jnp.float32(noise)
 
     starts = mds_inits(counts0, n_angles)

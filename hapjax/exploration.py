@@ -11,6 +11,7 @@ The driver chunks the trial axis (memory follows `chunk`, not `trials`); trial t
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 from dataclasses import dataclass
 from importlib import resources
@@ -120,6 +121,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         raise HapjaxError(f"chunk={chunk!r} must be ≥ 1")
     table = table or default_table()
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, table)
+    # the name is static pytree data: the kernel never reads it, so blank it for the kernel and
+    # let every scenario of one shape share one compile
+    sc_kernel = dataclasses.replace(sc, name="")
     params = params or ExploreParams()
     if noise is not None:
         params = params.replace(noise=float(noise))
@@ -139,7 +143,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         # pad the last chunk to the chunk size so every call reuses one compiled shape
         pad = np.concatenate([cid, np.full(min(chunk, trials) - n, cid[-1])]) if n < min(chunk, trials) else cid
         keys = trial_keys(seed, pad, setting)
-        res = run_batch(table, sc, broadcast_params(params, len(pad)), keys, config, trace, kernel)
+        res = run_batch(table, sc_kernel, broadcast_params(params, len(pad)), keys, config, trace, kernel)
         res = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res)
         parts.append(res)
         if bar:

@@ -77,13 +77,6 @@ def _csv(rows: list[list]) -> str:
     return "".join(",".join(str(x) for x in r) + "\n" for r in rows)
 
 
-def _confusion_csv(counts: np.ndarray) -> str:
-    n = counts.shape[0]
-    rows = [["true\\perceived"] + [f"M{j + 1}" for j in range(n)]]
-    rows += [[f"M{i + 1}"] + [int(x) for x in counts[i]] for i in range(n)]
-    return _csv(rows)
-
-
 # ------------------------------------------------------------------------------------ stages
 
 
@@ -99,7 +92,7 @@ def stage_materials(cfg, out: Path, table, log) -> dict:
 
 def stage_confusion(cfg, out: Path, table, log) -> dict:
     from hapjax.calibrate import load_paper_confusions, recognition, row_tv
-    from hapjax.confusion import confusion_counts
+    from hapjax.confusion import confusion_counts, format_confusion_csv
     from hapjax.plots.perception import plot_confusion_pair
 
     paper = load_paper_confusions()
@@ -113,7 +106,7 @@ def stage_confusion(cfg, out: Path, table, log) -> dict:
                                       mean_tv=float(tv.mean()), recognition=recognition(counts[j]),
                                       per_material=(np.diag(counts[j]) / trials).tolist())
             if tag == "table":
-                _atomic_write(out / "confusion" / f"confusion_k{k}.csv", _confusion_csv(counts[j]))
+                _atomic_write(out / "confusion" / f"confusion_k{k}.csv", format_confusion_csv(counts[j]))
                 _save_fig(plot_confusion_pair, out / "figures" / f"table1_k{k}.png", counts[j], paper[j],
                           f"Table I, {1 if k == 0 else 5} sample{'s' if k else ''} (k={k}), λ=0.5")
     res["paper"] = {f"k{k}": dict(recognition=recognition(paper[j])) for j, k in enumerate((0, 4))}
