@@ -57,12 +57,13 @@ def figure_scenarios(scenarios, path, counts=None, fill_label=""):
     """One column per scenario: benchmark path on top, visit frequency below (if counts)."""
     n = len(scenarios)
     rows = 2 if counts is not None else 1
-    fig, axes = plt.subplots(rows, n, figsize=(3.2 * n, 4.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, n, figsize=(3.6 * n, 4.8 * rows), squeeze=False)
     for j, sc in enumerate(scenarios):
         plot_benchmark(axes[0, j], sc)
         if counts is not None:
             plot_visits(axes[1, j], sc, counts[j], fig=fig,
-                        title=f"Scenario {sc.name}: visits {fill_label}".strip())
+                        title=f"{sc.name}: visits {fill_label}".strip())
+            axes[1, j].title.set_fontsize(9)
     axes[0, 0].legend(loc="upper right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
