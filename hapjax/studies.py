@@ -2,7 +2,7 @@
 
 A study file (see `studies/noise.yaml`)::
 
-    out: results/noise          # default output folder (relative to the working directory)
+    out: results/studies/noise  # default output folder (relative to the working directory)
     seed: 0                     # defaults for every sub-study: seed, trials, chunk, materials,
     trials: 20                  # scenarios (explore only)
     studies:

@@ -123,8 +123,13 @@ def log_beta(x, a, b):
 
     Used for P(I|O) = B(1, 2.5), P(U|O) = B(4, 1), P(S|O,T) = B(3, 1) (paper Sec. V-C).
     """
-    x = jnp.clip(x, EPS, 1.0 - EPS)
-    return (a - 1.0) * jnp.log(x) + (b - 1.0) * jnp.log1p(-x) - betaln(a, b)
+    x = jnp.asarray(x, jnp.float32)
+    lo = jnp.clip(x, EPS, 1.0 - EPS)
+    # log(1 − x) with the clip applied to 1 − x itself: in float32, 1 − 1e-6 rounds to
+    # 0.99999899864, whose complement is 1.0014e-6, not 1e-6. For x ≥ 0.5, 1 − x is exact
+    # (Sterbenz), so clip and log it directly; below 0.5 log1p(−x) keeps full precision.
+    log1m = jnp.where(x >= 0.5, jnp.log(jnp.clip(1.0 - x, EPS, 0.5)), jnp.log1p(-lo))
+    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - betaln(a, b)
 
 
 def log_target_posterior(I, U, S, params):

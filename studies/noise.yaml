@@ -2,12 +2,12 @@
 # recognition rate of π_per with 1 and 5 samples per trial, and Γ/l of the three scenarios,
 # over the sensor-noise level λ (noise std = λ·μ of the material, SPEC "π_per").
 #
-#   hapjax study studies/noise.yaml                 # -> results/noise/{recognition,exploration}
+#   hapjax study studies/noise.yaml                 # -> results/studies/noise/{recognition,exploration}
 #   hapjax study studies/noise.yaml --out DIR       # elsewhere
 #
 # Rerun the same command to resume an interrupted run.
 name: noise
-out: results/noise
+out: results/studies/noise
 seed: 0
 studies:
   recognition:
@@ -21,7 +21,7 @@ studies:
     description: Γ/l, l and coverage of scenarios I–III, both readings of unvisited voxels
     study: explore
     scenarios: [I, II, III]
-    trials: 20
+    trials: 200
     settings:
       noise: [0, 0.1, 0.25, 0.5, 0.75, 1.0]
       fill: [nearest, prior]

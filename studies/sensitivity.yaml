@@ -8,10 +8,10 @@
 # A modest trial count keeps the whole file to a few minutes on a 2-core CPU; raise `trials`
 # for the record.  hapjax study studies/sensitivity.yaml [--out DIR]
 name: sensitivity
-out: results/sensitivity
+out: results/studies/sensitivity
 seed: 0
-trials: 10
-chunk: 50                   # 5 values × 10 trials: one chunk per group, one compiled shape for all
+trials: 50
+chunk: 250                  # 5 values × 50 trials: one chunk per group, one compiled shape for all
 scenarios: [I, II, III]
 studies:
   alpha:
