@@ -53,10 +53,20 @@ class ReproduceConfig:
                                explore_trials=32, animate=False, chunk=32)
 
     def stage_hash(self, stage: str) -> str:
-        from hapjax import __version__
-
-        blob = json.dumps({"stage": stage, "config": asdict(self), "version": __version__}, sort_keys=True)
+        """Hash of the stage, this configuration and the package's code and data: a stage done by
+        other code (a changed model) is never taken as done."""
+        blob = json.dumps({"stage": stage, "config": asdict(self), "code": _code_fingerprint()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _code_fingerprint() -> str:
+    root = Path(__file__).parent
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*")):
+        if p.suffix in (".py", ".yaml", ".csv") and "__pycache__" not in p.parts:
+            h.update(str(p.relative_to(root)).encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()
 
 
 def _atomic_write(path: Path, text: str):

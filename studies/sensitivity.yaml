@@ -54,10 +54,12 @@ studies:
     settings:
       beta_S_b: [0.5, 0.75, 1.0, 1.5, 2.0]   # 1 × (0.5, 0.75, 1, 1.5, 2)
       fill: [nearest, prior]
-  map_beta_beta_S_a:
-    description: 2-D map, inhibition β against the saliency weight P(S|O,T) = Beta(a, 1)
+  map_beta_I_a_beta_S_b:
+    # the two parameters whose one-at-a-time range moved Γ/l most (measured with 50 trials per
+    # setting: beta_S_b 0.15–1.41 cm, beta_I_a 0.13–0.64 cm across the three scenarios, nearest)
+    description: 2-D map of the two most sensitive parameters, P(I|O) = Beta(a, 2.5) against P(S|O,T) = Beta(3, b)
     study: explore
     settings:
-      beta: [4.5, 6.75, 9.0, 13.5, 18.0]
-      beta_S_a: [1.5, 2.25, 3.0, 4.5, 6.0]
+      beta_I_a: [0.5, 0.75, 1.0, 1.5, 2.0]
+      beta_S_b: [0.5, 0.75, 1.0, 1.5, 2.0]
       fill: nearest

@@ -195,8 +195,10 @@ def _fake_explore_run(tmp_path, trials, chunk, measure=True):
 
 def test_memory_follows_chunk_not_trials(tmp_path):
     _fake_explore_run(tmp_path, 10, 500, measure=False)   # imports and caches outside the count
-    small = _fake_explore_run(tmp_path, 2_000, 500)
-    big = _fake_explore_run(tmp_path, 20_000, 500)       # 10× the trials, same chunk
+    # tracemalloc counts every thread's allocations (earlier tests may leave JAX or tqdm threads
+    # running), so take the quieter of two measurements of each
+    small = min(_fake_explore_run(tmp_path / f"s{i}", 2_000, 500) for i in range(2))
+    big = min(_fake_explore_run(tmp_path / f"b{i}", 20_000, 500) for i in range(2))  # 10× the trials
     assert big < 1.5 * small + 128_000, (small, big)
     # all per-trial outputs of the big run would be 2 × 20 000 rows; the peak stays far below
     assert big < 1_000_000, big

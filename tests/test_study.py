@@ -74,11 +74,11 @@ def test_shipped_files_validate_and_lay_out(tmp_path):
             assert vals == tuple(defaults[name] * f for f in (0.5, 0.75, 1, 1.5, 2))
         assert dict(plan.spec.axes)["fill"] == ("nearest", "prior")
         assert plan.n_settings == 3 * 5 * 2 and len(plan.groups) == 6
-    m = plans["map_beta_beta_S_a"]
-    assert [n for n, v in m.spec.axes if len(v) > 1] == ["beta", "beta_S_a"]
+    m = plans["map_beta_I_a_beta_S_b"]
+    assert [n for n, v in m.spec.axes if len(v) > 1] == ["beta_I_a", "beta_S_b"]
     assert "α − 1" in SENS.read_text()
-    # a few minutes on a 2-core CPU: total trials stay modest
-    assert sum(p.n_settings * p.spec.trials for p in plans.values()) <= 5000
+    # a few minutes on a 2-core CPU (measured ≈ 4 min for 15,750 trials): total trials stay modest
+    assert sum(p.n_settings * p.spec.trials for p in plans.values()) <= 20000
     assert not (tmp_path / "n").exists() and not (tmp_path / "s").exists()   # nothing written
 
 
@@ -122,7 +122,7 @@ def test_noise_study_runs_and_resumes(tmp_path, capsys):
 
 
 def test_sensitivity_study_runs(tmp_path):
-    src = miniature(SENS, tmp_path / "sens.yaml", trials=2, plots=["alpha", "map_beta_beta_S_a"])
+    src = miniature(SENS, tmp_path / "sens.yaml", trials=2, plots=["alpha", "map_beta_I_a_beta_S_b"])
     out = tmp_path / "out"
     assert main(["study", str(src), "--out", str(out), "--quiet"]) == 0
     subs = sorted(p.name for p in out.iterdir() if p.is_dir() and p.name != ".chunks")
@@ -130,8 +130,8 @@ def test_sensitivity_study_runs(tmp_path):
     a = rows(out / "alpha" / "results.csv")
     assert len(a) == 30 and a[0]["alpha"] == "1.005" and a[1]["fill"] == "prior"
     assert (out / "alpha" / "line.png").exists() and not (out / "beta" / "line.png").exists()
-    assert (out / "map_beta_beta_S_a" / "heatmap.png").exists()
-    assert len(rows(out / "map_beta_beta_S_a" / "results.csv")) == 75
+    assert (out / "map_beta_I_a_beta_S_b" / "heatmap.png").exists()
+    assert len(rows(out / "map_beta_I_a_beta_S_b" / "results.csv")) == 75
 
 
 # ------------------------------------------------------------------ bad study files
