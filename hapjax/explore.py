@@ -108,7 +108,7 @@ def _finish(scenario, l, gamma, n_cov, ys, params, trace):
     if trace:
         v, ec, active = ys
         res = TrialResult(l=l, gamma=gamma, gamma_per_l=gamma / lf, covered=covered,
-                          path=v, e=ec[:, 0], c=ec[:, 1], active=active)
+                          path=v, e=ec[..., 0], c=ec[..., 1], active=active)
     return res
 
 
@@ -204,7 +204,7 @@ def _run_steps(step, init, horizon, trace):
 
     def cond(carry):
         s, b, _ = carry
-        return (b < n_blocks) & ~s["done"]
+        return (b < n_blocks) & ~jnp.all(s["done"])   # a batch (minor kernel) runs until all stop
 
     s, _, bufs = jax.lax.while_loop(cond, body, (init, jnp.int32(0), bufs))
     ys = jax.tree_util.tree_map(lambda a: a[:horizon], bufs) if trace else None
@@ -366,31 +366,10 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt)
         return ns, ((v, ec, active) if trace else None)
 
-    n_blocks = -(-config.horizon // BLOCK)
-    if trace:
-        _, y0 = jax.eval_shape(step, init, jnp.int32(0))
-        bufs = jax.tree_util.tree_map(lambda q: jnp.zeros((n_blocks * BLOCK,) + q.shape, q.dtype), y0)
-    else:
-        bufs = None
-
-    def body(carry):
-        s, blk, bufs = carry
-        s, ys = jax.lax.scan(step, s, blk * BLOCK + jnp.arange(BLOCK))
-        if trace:
-            bufs = jax.tree_util.tree_map(
-                lambda buf, y: jax.lax.dynamic_update_slice_in_dim(buf, y, blk * BLOCK, 0), bufs, ys)
-        return s, blk + 1, bufs
-
-    s, _, bufs = jax.lax.while_loop(lambda c: (c[1] < n_blocks) & ~jnp.all(c[0]["done"]), body,
-                                    (init, jnp.int32(0), bufs))
-    covered = s["n_cov"].astype(jnp.float32) >= params.stop_coverage * n_bench
-    lf = jnp.maximum(s["l"], 1).astype(jnp.float32)
-    res = TrialResult(l=s["l"], gamma=s["gamma"], gamma_per_l=s["gamma"] / lf, covered=covered)
-    if trace:
-        v, ec, act = (jax.tree_util.tree_map(lambda q: jnp.moveaxis(q[:config.horizon], 0, 1), x) for x in bufs)
-        res = TrialResult(l=res.l, gamma=res.gamma, gamma_per_l=res.gamma_per_l, covered=covered,
-                          path=v, e=ec[..., 0], c=ec[..., 1], active=act)
-    return res
+    l, gamma, n_cov, ys = _run_steps(step, init, config.horizon, trace)
+    if trace:  # (horizon, B, …) → (B, horizon, …)
+        ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
+    return _finish(scenario, l, gamma, n_cov, ys, params, trace)
 
 
 #: "fast": per-trial incremental kernel, vmapped (batch-major); "minor": the same arithmetic with
