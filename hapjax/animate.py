@@ -23,7 +23,6 @@ def replay_maps(table, scenario, params, config, path_xyz, e, c, l):
     V = int(np.prod(shape))
     flat = np.asarray(flat_index(jnp.asarray(path_xyz[:l]), shape))
 
-    @jax.jit
     def step(carry, inp):
         loglik, vt = carry
         v, ee, cc, j = inp
@@ -35,7 +34,7 @@ def replay_maps(table, scenario, params, config, path_xyz, e, c, l):
 
     init = (jnp.zeros((V, table.n), jnp.float32), jnp.full((V,), jnp.iinfo(jnp.int32).max, jnp.int32))
     xs = (jnp.asarray(flat), jnp.asarray(e[:l]), jnp.asarray(c[:l]), jnp.arange(l, dtype=jnp.int32))
-    _, outs = jax.lax.scan(lambda cr, x: step(cr, x), init, xs)
+    _, outs = jax.jit(lambda i, x: jax.lax.scan(step, i, x))(init, xs)
     return [np.asarray(o).reshape((l,) + shape) for o in outs]
 
 

@@ -241,10 +241,7 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     dv = coords - lastc
     d = jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape)
     I = tar.inhibition(d, params.alpha, params.beta)
-    score = (tar.log_beta(I, params.beta_I_a, params.beta_I_b)
-             + tar.log_beta(U, params.beta_U_a, params.beta_U_b)
-             + tar.log_beta(S, params.beta_S_a, params.beta_S_b))
-    return I, U, Om_fill, S, score
+    return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
 
 
 def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: jax.Array,
@@ -299,10 +296,8 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
     LI_tab = tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b)
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)       # (B,)
     nearest = config.fill == "nearest"
-    mats = scenario.materials.reshape(-1)
-    distb = scenario.dist_benchmark.reshape(-1)
-    bench_p = jnp.pad(scenario.benchmark, 1)
-    n_bench = scenario.n_benchmark.astype(jnp.float32)
+    # sensing and the stop-rule bookkeeping are per trial: the shared `_touch_common`, vmapped
+    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0))
 
     init = dict(
         loglik=jnp.zeros((V, N, B), jnp.float32),
@@ -310,7 +305,7 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
         omega_fill=jnp.full((V, B), 0.5, jnp.float32),
         owner=jnp.full((V, B), -1, jnp.int32),
         mindist=jnp.full((V, B), jnp.inf, jnp.float32),
-        covered=jnp.zeros(tuple(s + 2 for s in shape) + (B,), bool),
+        covered=jnp.zeros((B,) + tuple(s + 2 for s in shape), bool),
         n_cov=jnp.zeros((B,), jnp.int32), l=jnp.zeros((B,), jnp.int32),
         gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
         target=jnp.broadcast_to(flat_index(scenario.start, shape).astype(jnp.int32), (B,)),
@@ -318,10 +313,8 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
 
     def step(s, j):
         v = s["target"]                                            # (B,)
-        active = ~s["done"]
-        ec = jax.vmap(lambda k, m, lam: per.sense(jax.random.fold_in(k, j), table, m, lam))(
-            keys, mats[v], params.noise)                           # (B, 2)
-        ll = jax.vmap(lambda q: per.log_likelihood(table, q[0], q[1]))(ec)   # (B, N)
+        ec, ll, l, gamma, n_cov, covered, done, active = touch(
+            params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"])
         row = s["loglik"][v, :, lanes] + ll                        # (B, N)
         lp = per.normalize(row)
         Uv, Ov = tar.uncertainty(lp), tar.omega(lp, a, b)
@@ -349,19 +342,6 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
             r = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(jax.random.fold_in(k, j), 1), (V,)))(keys).T
             tied = tied & (r == jnp.max(jnp.where(tied, r, -1.0), axis=0, keepdims=True))
         nxt = jnp.min(jnp.where(tied, jnp.arange(V, dtype=jnp.int32)[:, None], V), axis=0).astype(jnp.int32)
-        # stop rule: benchmark voxels within Chebyshev 1 of v, in the 3×3×3 window (padded grid)
-        win = jax.vmap(lambda c, q: (jax.lax.dynamic_slice(bench_p, q, (3, 3, 3)),
-                                     jax.lax.dynamic_slice(c, q, (3, 3, 3))), in_axes=(3, 0))
-        win_b, win_c = win(s["covered"], xyz)                      # (B, 3, 3, 3)
-        new = win_b & ~win_c
-        n_cov = s["n_cov"] + jnp.where(active, jnp.sum(new, axis=(1, 2, 3), dtype=jnp.int32), 0)
-        upd = win_c | (win_b & active[:, None, None, None])
-        covered = jax.vmap(lambda c, u, q: jax.lax.dynamic_update_slice(c, u, q), in_axes=(3, 0, 0),
-                           out_axes=3)(s["covered"], upd, xyz)
-        l = s["l"] + active.astype(jnp.int32)
-        gamma = s["gamma"] + jnp.where(active, distb[v], 0.0)
-        stop = n_cov.astype(jnp.float32) >= params.stop_coverage * n_bench
-        done = s["done"] | (active & (stop | (l >= params.max_touches)))
         ns = dict(loglik=loglik, LU=LU, omega_fill=omega_fill, owner=owner, mindist=mindist,
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt)
         return ns, ((v, ec, active) if trace else None)

@@ -105,8 +105,8 @@ def render(cfg, results: dict) -> str:
         L.append(f"Counts of {cfg.confusion_trials} trials per true material (rows) and perceived material "
                  "(columns), as the paper's table; each cell is **ours / paper**. TV: total-variation distance "
                  f"between our row and the paper's (our rows from {cfg.confusion_stats_trials} trials per material).\n")
-        from hapjax.calibrate import load_paper_confusions
-        paper = load_paper_confusions()
+        from hapjax.confusion import paper_confusion
+        paper = (paper_confusion(1), paper_confusion(5))
         for j, k in enumerate((0, 4)):
             r, rs = conf[f"table_k{k}"], conf[f"stats_k{k}"]
             ours = np.asarray(r["counts"])
@@ -179,7 +179,7 @@ def render(cfg, results: dict) -> str:
                      f"{'meets' if max(gp) < 1 else 'does not meet'} it. Under `prior` an unvisited voxel "
                      "has Ω = 0.5, so the frontier between touched and untouched voxels is as salient as the "
                      "true edge and the path spreads along the frontier.\n")
-        L.append(f"![Fig. 7 nearest](figures/fig7_scenarios_nearest.png) ![Fig. 7 prior](figures/fig7_scenarios_prior.png)\n")
+        L.append("![Fig. 7 nearest](figures/fig7_scenarios_nearest.png) ![Fig. 7 prior](figures/fig7_scenarios_prior.png)\n")
 
     L.append("## Model figures\n")
     L.append("![Fig. 8](figures/fig8_model.png)\n")

@@ -101,11 +101,12 @@ def stage_materials(cfg, out: Path, table, log) -> dict:
 
 
 def stage_confusion(cfg, out: Path, table, log) -> dict:
-    from hapjax.calibrate import load_paper_confusions, recognition, row_tv
+    from hapjax.calibrate import recognition
+    from hapjax.confusion import paper_confusion, row_tv
     from hapjax.confusion import confusion_counts, format_confusion_csv
     from hapjax.plots.perception import plot_confusion_pair
 
-    paper = load_paper_confusions()
+    paper = (paper_confusion(1), paper_confusion(5))
     res = {}
     for trials, tag in ((cfg.confusion_trials, "table"), (cfg.confusion_stats_trials, "stats")):
         counts = np.asarray(confusion_counts(table, trials, samples=(1, 5), noises=(0.5,), seed=cfg.seed,
@@ -129,15 +130,8 @@ def stage_confusion(cfg, out: Path, table, log) -> dict:
     return res
 
 
-def _wilson(p, n, z=1.96):
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return float(c - h), float(c + h)
-
-
 def stage_noise(cfg, out: Path, table, log) -> dict:
-    from hapjax.confusion import confusion_counts
+    from hapjax.confusion import confusion_counts, wilson_interval
     from hapjax.plots.perception import plot_noise_bars
 
     counts = np.asarray(confusion_counts(table, cfg.noise_trials, samples=(1, 5), noises=cfg.noise_levels,
@@ -147,8 +141,9 @@ def stage_noise(cfg, out: Path, table, log) -> dict:
     res = {"levels": list(cfg.noise_levels), "trials_per_material": cfg.noise_trials, "rows": []}
     for i, lam in enumerate(cfg.noise_levels):
         for j, s in enumerate((1, 5)):
-            rate = float(np.trace(counts[i, j]) / n)
-            lo, hi = _wilson(rate, n)
+            correct = int(np.trace(counts[i, j]))
+            rate = correct / n
+            lo, hi = (float(x) for x in wilson_interval(correct, n))
             rows.append([lam, s, f"{rate:.4f}", f"{lo:.4f}", f"{hi:.4f}"])
             res["rows"].append(dict(noise=lam, samples=s, recognition=rate, ci=[lo, hi]))
     _atomic_write(out / "noise" / "recognition.csv", _csv(rows))

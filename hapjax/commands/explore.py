@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import sys
@@ -59,10 +60,9 @@ def run(args):
     if args.trace:
         _write(out / "trace.csv", run_.trace_csv())
     rows = table2_rows(run_)
-    cols = list(rows[0].keys() | set().union(*[r.keys() for r in rows]))
-    order = ["row", "l", "gamma", "gamma_per_l", "paper_l", "paper_gamma", "paper_gamma_per_l"]
-    cols = [c for c in order if c in cols]
-    import io
+    present = set().union(*rows)
+    cols = [c for c in ("row", "l", "gamma", "gamma_per_l", "paper_l", "paper_gamma", "paper_gamma_per_l")
+            if c in present]
     buf = io.StringIO()
     w = csv.DictWriter(buf, cols, lineterminator="\n")
     w.writeheader()
