@@ -33,12 +33,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def enable_compilation_cache() -> str | None:
+    """Keep compiled kernels on disk between runs (JAX's persistent compilation cache).
+
+    The folder is $HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax/xla (~/.cache/hapjax/xla);
+    HAPJAX_CACHE=off disables it. A later run of the same command then loads the kernels instead
+    of compiling them. Returns the folder, or None when disabled or not writable.
+    """
+    import os
+    from pathlib import Path
+
+    where = os.environ.get("HAPJAX_CACHE")
+    if where and where.lower() in ("off", "0", "none", "false"):
+        return None
+    path = Path(where) if where else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hapjax" / "xla"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    return str(path)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    enable_compilation_cache()
     try:
         rc = args.func(args)
     except HapjaxError as e:

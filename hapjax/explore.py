@@ -1,18 +1,24 @@
-"""The exploration trial: π_per and π_tar in an action–perception loop, one `lax.scan` per trial.
+"""The exploration trial: π_per and π_tar in an action–perception loop, scanned over touches.
 
-Two kernels compute the same trial:
-- `trial` (the engine): updates only what a touch changes — the touched voxel's posterior, U
-  and Ω, the nearest-visited fill by a strict-distance test against one precomputed offset
-  table, coverage in the 3×3×3 window — and reads I as a slice of a precomputed table of
-  log P(I|O) over all offsets.
-- `trial_dense` (the reference): recomputes every map from the accumulated log-likelihoods
-  and the path at every touch. Tests require both to give the same path touch for touch.
+Four kernels compute the same trial, touch for touch (the tests require it):
+- `trials_window` ("fast", the engine): a batch of trials; per touch it updates what the touch
+  changes and scores only a window around ô, proving by per-tile bounds that the window holds
+  the global argmax (wider windows, then the full grid, for the few trials where it cannot).
+- `trial` ("incremental"): updates only what a touch changes — the touched voxel's posterior,
+  U and Ω, the nearest-visited fill by a strict-distance test against one precomputed offset
+  table, coverage in the 3×3×3 window — reads I as a slice of a precomputed table of
+  log P(I|O) over all offsets, and takes the argmax over the whole grid.
+- `trials_minor` ("minor"): `trial`'s arithmetic with the batch on the minor axis.
+- `trial_dense` ("dense", the reference): recomputes every map from the accumulated
+  log-likelihoods and the path at every touch.
 
-Both are pure and vmapped over trials (keys by `fold_in(key, trial)`) and over parameters.
+All are pure, scan blocks of touches with a done mask (`_run_steps`), and run a batch of trials
+(keys by `fold_in(key, trial)`) and parameter settings (a leading axis of the params pytree).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import partial
 
@@ -21,6 +27,7 @@ import jax.numpy as jnp
 
 from hapjax import perception as per
 from hapjax import target as tar
+from hapjax.errors import HapjaxError
 from hapjax.materials import MaterialTable
 from hapjax.params import ExploreConfig, ExploreParams
 from hapjax.scenarios import Scenario
@@ -42,6 +49,7 @@ class TrialResult:
     e: jax.Array | None = None
     c: jax.Array | None = None
     active: jax.Array | None = None    # touch j happened (j < l)
+    n_full: jax.Array | None = None    # windowed kernel: touches that needed the full argmax
 
 
 def flat_index(xyz, shape):
@@ -182,10 +190,11 @@ def trial(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: 
 BLOCK = 8
 
 
-def _run_steps(step, init, horizon, trace):
+def _run_steps(step, init, horizon, trace, return_state=False):
     """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done.
 
-    Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon`.
+    Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon` (and the
+    final state with `return_state`).
     """
     n_blocks = -(-horizon // BLOCK)
     if trace:
@@ -208,7 +217,8 @@ def _run_steps(step, init, horizon, trace):
 
     s, _, bufs = jax.lax.while_loop(cond, body, (init, jnp.int32(0), bufs))
     ys = jax.tree_util.tree_map(lambda a: a[:horizon], bufs) if trace else None
-    return s["l"], s["gamma"], s["n_cov"], ys
+    out = (s["l"], s["gamma"], s["n_cov"], ys)
+    return (out, s) if return_state else out
 
 
 def dense_maps(table, scenario, params, loglik, visit_time, last, config):
@@ -352,9 +362,274 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
     return _finish(scenario, l, gamma, n_cov, ys, params, trace)
 
 
-#: "fast": per-trial incremental kernel, vmapped (batch-major); "minor": the same arithmetic with
-#: the batch on the minor axis (`trials_minor`); "dense": the reference.
-KERNELS = {"fast": trial, "dense": trial_dense}
+# ============================================================================ windowed kernel
+
+#: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
+#: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
+WINDOW_RADII = (6, 14)
+#: Safety margin of a window's proof (log units); float rounding of the bound's terms is < 1e-5.
+PROOF_MARGIN = 1e-3
+
+
+def _tile_shape(shape):
+    """Tile side per axis: the smallest divisor of the axis with at most 8 tiles along it."""
+    return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
+
+
+def _block_saliency(F, one_layer=False):
+    """S (eq:ssDetermination) of the interior of a block of Ω that carries a one-voxel halo.
+
+    Ω lies on a 2^-20 grid, so every Sobel sum is exact and any order of the additions gives
+    the bits of `target.saliency` on the whole map.
+
+    Args:
+      F: (a, b, c) block; returns (a−2, b−2, c−2).
+      one_layer: the grid is one voxel thick (c = 3, the halo in z replicates the layer): s_z = 0
+        and the z smoothing is 4×, as in `target.saliency`.
+    """
+    if one_layer:
+        s = [jnp.abs(tar._sobel_axis(F[:, :, 1], ax, 2) * 4.0) for ax in range(2)]
+        return (jnp.maximum(s[0], s[1]) / 16.0)[:, :, None]
+    s = [jnp.abs(tar._sobel_axis(F, ax)) for ax in range(3)]
+    return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
+
+
+def log_beta_sup(s, a, b):
+    """max of `target.log_beta(x, a, b)` over x ∈ [0, s], s ∈ [0, 1] (an upper bound for a proof).
+
+    (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
+    maximum over an interval is at one of its ends or at x* clipped into it.
+    """
+    xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
+    xs = jnp.clip(jnp.nan_to_num(xs), 0.0, s)
+    return jnp.maximum(jnp.maximum(tar.log_beta(jnp.zeros_like(s), a, b), tar.log_beta(s, a, b)),
+                       tar.log_beta(xs, a, b))
+
+
+def window_fits(shape, horizon) -> bool:
+    """The windowed kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
+    d2max = sum((s - 1) ** 2 for s in shape)
+    return (d2max + 1) * (horizon + 1) < 2**31
+
+
+def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
+                  config: ExploreConfig = ExploreConfig(), trace: bool = False,
+                  radii: tuple = WINDOW_RADII) -> TrialResult:
+    """A batch of trials whose argmax is searched in windows around ô and proved (the engine).
+
+    The same trial as `trial` and `trial_dense`, touch for touch. Per touch and trial:
+    - the touched voxel's posterior, U, Ω and log P(U|O); the nearest-visited fill in one pass
+      over the grid, with the key d²·H + (first-visit touch): the smallest key owns a voxel
+      (nearest, earliest among equidistant), and on a revisit v's own cell takes its new Ω;
+    - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
+      log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
+      neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
+      tile's max S for `prior`;
+    - the score (eq:equationMain) only in the (2r+1)³ window around ô: S from the Sobel of the
+      window's Ω (edge-replicated at the border), stored log P(U|O), log P(I|O) of the window's
+      fixed offsets; its best voxel, ties to the lowest flat index.
+    The window's best is the global argmax when it beats by PROOF_MARGIN every tile's bound
+    sup{log P(I|O) beyond the tile's distance from ô and beyond the window} + R̂. Trials not
+    proved (or, with random ties, tied in the window) go on to the next, wider window, gathered
+    into a few slots (all trials at once when more), and finally to the full argmax.
+
+    Args:
+      params: ExploreParams with leaves of shape (B,); keys: (B,) trial keys.
+      radii: window half-widths, level by level (static).
+
+    Returns:
+      TrialResult with a leading batch axis (B,); `n_full` (B, levels) counts the touches that
+      went past each window level (the last column: to the full grid).
+    """
+    shape = scenario.shape
+    X, Y, Z = shape
+    V, N, B = scenario.materials.size, table.n, keys.shape[0]
+    H = config.horizon
+    a, b = scenario.task[0], scenario.task[1]
+    nearest = config.fill == "nearest"
+    d2max = (X - 1) ** 2 + (Y - 1) ** 2 + (Z - 1) ** 2
+    tsh = _tile_shape(shape)
+    T = tuple(s // t for s, t in zip(shape, tsh))
+    coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)                      # (V, 3)
+    tlo = jnp.stack(jnp.meshgrid(*(jnp.arange(n, dtype=jnp.int32) * t for n, t in zip(T, tsh)),
+                                 indexing="ij"), -1).reshape(-1, 3)                # tile boxes
+    thi = tlo + jnp.asarray(tsh, jnp.int32) - 1
+    big = jnp.iinfo(jnp.int32).max
+
+    # window levels: half-widths per axis, offsets, the nearest squared distance outside
+    levels = []
+    for r in radii:
+        rr = tuple(min(r, s - 1) for s in shape)
+        outside = [(q + 1) ** 2 for q, s in zip(rr, shape) if q < s - 1]
+        offs = [jnp.arange(-q, q + 1, dtype=jnp.int32) for q in rr]
+        od2 = offs[0][:, None, None] ** 2 + offs[1][None, :, None] ** 2 + offs[2][None, None, :] ** 2
+        levels.append((rr, min(outside) if outside else None, offs, od2))
+        if not outside:
+            break                   # this window always covers the grid: no wider level
+    wide_enough = levels[-1][1] is None
+
+    def setup(p):
+        """Per-trial tables of log P(I|O): by offset (full grid), its suffix max by d², windows'."""
+        d = jnp.sqrt(jnp.arange(d2max + 1, dtype=jnp.float32)) / tar.d_max(shape)
+        LI_d2 = tar.log_beta(tar.inhibition(d, p.alpha, p.beta), p.beta_I_a, p.beta_I_b)
+        LI_sup = jax.lax.cummax(LI_d2[::-1])[::-1]
+        wins = tuple(LI_d2[od2] for _, _, _, od2 in levels)
+        return LI_d2[offsets_sq(shape).astype(jnp.int32)], LI_sup, wins
+
+    LI_tab, LI_sup, LI_wins = jax.vmap(setup)(params)
+    LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)     # (B,)
+
+    def tiles_of(m, red):
+        """Per-tile reduction of a (V,) map: (Tx, Ty, Tz)."""
+        return red(m.reshape(T[0], tsh[0], T[1], tsh[1], T[2], tsh[2]), axis=(1, 3, 5))
+
+    def with_neighbours(t, red):
+        """Each tile's reduction together with its neighbour tiles' (edge-clamped)."""
+        for ax in range(3):
+            n = t.shape[ax]
+            if n > 1:
+                q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(3)], mode="edge")
+                t = red(red(jax.lax.slice_in_dim(q, 0, n, axis=ax), jax.lax.slice_in_dim(q, 1, n + 1, axis=ax)),
+                        jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
+        return t
+
+    def update(p, v, j, ll, loglik, LU, LU_t, fill, own, tfirst):
+        """Posterior, U, Ω of the touched voxel; the fill; bounds per tile (R̂)."""
+        row = loglik[v] + ll
+        lp = per.normalize(row)
+        Uv, Ov = tar.uncertainty(lp), tar.omega(lp, a, b)
+        loglik = loglik.at[v].set(row)
+        LU = LU.at[v].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b))
+        xyz = unflatten(v, shape)
+        tv = jnp.minimum(tfirst[v], j)
+        tfirst = tfirst.at[v].set(tv)
+        if nearest:
+            dq = coords - xyz
+            new = jnp.sum(dq * dq, axis=-1) * H + tv     # d²·H + first visit: the smallest owns
+            claim = new <= own                           # nearer, or v's own cell on a revisit
+            own = jnp.minimum(own, new)
+            fill = jnp.where(claim, Ov, fill)
+            S_hat = (with_neighbours(tiles_of(fill, jnp.max), jnp.maximum)
+                     - with_neighbours(tiles_of(fill, jnp.min), jnp.minimum))
+        else:
+            fill = fill.at[v].set(Ov)
+            S_hat = tiles_of(tar.saliency(fill.reshape(shape)).reshape(-1), jnp.max)
+        t0 = (xyz // jnp.asarray(tsh)) * jnp.asarray(tsh)
+        blk = jax.lax.dynamic_slice(LU.reshape(shape), t0, tsh)
+        LU_t = LU_t.at[t0[0] // tsh[0], t0[1] // tsh[1], t0[2] // tsh[2]].set(jnp.max(blk))
+        R_hat = LU_t.reshape(-1) + log_beta_sup(jnp.clip(S_hat.reshape(-1), 0.0, 1.0), p.beta_S_a, p.beta_S_b)
+        return loglik, LU, LU_t, fill, own, tfirst, R_hat
+
+    def make_window(rr, d2_out, offs):
+        def window(p, v, LIw, LIs, LU, R_hat, fill):
+            """Best voxel of the window around v, and whether it is proved the global argmax."""
+            xyz = unflatten(v, shape)
+            F = jax.lax.dynamic_slice(jnp.pad(fill.reshape(shape), [(q + 1, q + 1) for q in rr], mode="edge"),
+                                      xyz, tuple(2 * q + 3 for q in rr))
+            S = _block_saliency(F, one_layer=Z == 1)
+            LUw = jax.lax.dynamic_slice(jnp.pad(LU.reshape(shape), [(q, q) for q in rr]), xyz,
+                                        tuple(2 * q + 1 for q in rr))
+            pos = [xyz[i] + offs[i] for i in range(3)]
+            ok = [(q >= 0) & (q < shape[i]) for i, q in enumerate(pos)]
+            valid = ok[0][:, None, None] & ok[1][None, :, None] & ok[2][None, None, :]
+            flat = (pos[0][:, None, None] * Y + pos[1][None, :, None]) * Z + pos[2][None, None, :]
+            score = jnp.where(valid, LIw + LUw + tar.log_beta(S, p.beta_S_a, p.beta_S_b), -jnp.inf)
+            best = jnp.max(score)
+            tied = score == best
+            nxt = jnp.min(jnp.where(tied, flat, V)).astype(jnp.int32)
+            if d2_out is None:
+                proved = jnp.bool_(True)
+            else:   # every tile with voxels outside the window
+                inside = jnp.all((tlo >= xyz - jnp.asarray(rr)) & (thi <= xyz + jnp.asarray(rr)), axis=-1)
+                gap = jnp.maximum(jnp.maximum(tlo - xyz, xyz - thi), 0)
+                d2t = jnp.maximum(jnp.sum(gap * gap, axis=-1), d2_out)
+                bound = jnp.max(jnp.where(inside, -jnp.inf, LIs[d2t] + R_hat))
+                proved = best > bound + PROOF_MARGIN
+            if config.tie == "random":
+                proved = proved & (jnp.sum(tied) == 1)
+            return nxt, proved
+        return jax.vmap(window, in_axes=(0, 0, 0, 0, 0, 0, 0))
+
+    def full(p, key, j, v, LIt, LU, fill):
+        """The full argmax (as `trial`)."""
+        LI = _window_at(LIt, unflatten(v, shape), shape).reshape(-1)
+        S = tar.saliency(fill.reshape(shape)).reshape(-1)
+        score = LI + LU + tar.log_beta(S, p.beta_S_a, p.beta_S_b)
+        return _select(score, config, key, j), jnp.bool_(True)
+
+    windows = [make_window(rr, d2o, offs) for rr, d2o, offs, _ in levels]
+    vfull = jax.vmap(full, in_axes=(0, 0, None, 0, 0, 0, 0))
+    vupdate = jax.vmap(update, in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
+    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0))
+    # slots of the wider levels: fewer and fewer trials get that far
+    n_more = len(levels) - 1 + (0 if wide_enough else 1)
+    slots = [max(2, B // (8 * 4**i)) for i in range(n_more)]
+
+    def refine(fn, args, nxt, bad, K):
+        """Re-select the `bad` trials with `fn` (batched over its args): K of them in slots, or all."""
+        def few(nxt, bad):
+            ids = jnp.nonzero(bad, size=K, fill_value=B)[0]
+            sub = jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args)
+            got, ok = fn(*sub)
+            return nxt.at[ids].set(got, mode="drop"), bad.at[ids].set(~ok, mode="drop")
+
+        def every(nxt, bad):
+            got, ok = fn(*args)
+            return jnp.where(bad, got, nxt), bad & ~ok
+
+        n_bad = jnp.sum(bad, dtype=jnp.int32)
+        branch = jnp.where(n_bad == 0, 0, jnp.where(n_bad <= K, 1, 2))
+        return jax.lax.switch(branch, [lambda n, b: (n, b), few, every], nxt, bad)
+
+    init = dict(
+        loglik=jnp.zeros((B, V, N), jnp.float32),
+        LU=jnp.broadcast_to(LU_one[:, None], (B, V)).astype(jnp.float32),
+        LU_t=jnp.broadcast_to(LU_one[:, None, None, None], (B,) + T).astype(jnp.float32),
+        fill=jnp.full((B, V), 0.5, jnp.float32),
+        own=jnp.full((B, V), big, jnp.int32),
+        tfirst=jnp.full((B, V), big, jnp.int32),
+        covered=jnp.zeros((B,) + tuple(s + 2 for s in shape), bool),
+        n_cov=jnp.zeros((B,), jnp.int32), l=jnp.zeros((B,), jnp.int32),
+        gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
+        target=jnp.broadcast_to(flat_index(scenario.start, shape).astype(jnp.int32), (B,)),
+        n_full=jnp.zeros((B, max(n_more, 1)), jnp.int32),
+    )
+
+    def step(s, j):
+        v = s["target"]
+        ec, ll, l, gamma, n_cov, covered, done, active = touch(
+            params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"])
+        loglik, LU, LU_t, fill, own, tfirst, R_hat = vupdate(
+            params, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
+        nxt, proved = windows[0](params, v, LI_wins[0], LI_sup, LU, R_hat, fill)
+        bad = ~proved & ~done             # a stopped trial's next target is never touched
+        passed = []
+        for i in range(1, len(levels)):
+            passed.append(bad)
+            nxt, bad = refine(windows[i], (params, v, LI_wins[i], LI_sup, LU, R_hat, fill), nxt, bad,
+                              slots[i - 1])
+        if not wide_enough:
+            passed.append(bad)
+            nxt, bad = refine(lambda *q: vfull(q[0], q[1], j, *q[2:]), (params, keys, v, LI_tab, LU, fill),
+                              nxt, bad, slots[-1])
+        n_full = s["n_full"] + (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
+        ns = dict(loglik=loglik, LU=LU, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
+                  covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt, n_full=n_full)
+        return ns, ((v, ec, active) if trace else None)
+
+    (l, gamma, n_cov, ys), s = _run_steps(step, init, config.horizon, trace, return_state=True)
+    if trace:  # (horizon, B, …) → (B, horizon, …)
+        ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
+    res = _finish(scenario, l, gamma, n_cov, ys, params, trace)
+    return dataclasses.replace(res, n_full=s["n_full"])
+
+
+#: "fast" (the engine): `trials_window`, windowed argmax with proof; "incremental": `trial`, the
+#: per-trial incremental kernel with a full-grid argmax, vmapped; "minor": the same with the batch
+#: on the minor axis (`trials_minor`); "dense": the reference (`trial_dense`). All give the same
+#: trials touch for touch.
+KERNEL_NAMES = ("fast", "incremental", "minor", "dense")
+_VMAPPED = {"incremental": trial, "dense": trial_dense}
 
 
 @partial(jax.jit, static_argnames=("config", "trace", "kernel"))
@@ -367,9 +642,15 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
       params: ExploreParams whose leaves have shape (B,) (one setting per batch element).
       keys: (B,) trial keys, each fold_in(fold_in(seed, setting), trial).
     """
+    if kernel not in KERNEL_NAMES:
+        raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
+    if kernel == "fast" and not window_fits(scenario.shape, config.horizon):
+        kernel = "incremental"       # the ownership key would overflow int32: same trials, slower
+    if kernel == "fast":
+        return trials_window(table, scenario, params, keys, config, trace)
     if kernel == "minor":
         return trials_minor(table, scenario, params, keys, config, trace)
-    f = KERNELS[kernel]
+    f = _VMAPPED[kernel]
     return jax.vmap(lambda p, k: f(table, scenario, p, k, config, trace))(params, keys)
 
 

@@ -1,0 +1,130 @@
+"""The windowed kernel (`explore.trials_window`, kernel 'fast'): its proof's pieces against
+references, and its trials equal to the incremental kernel's touch for touch — also when tiny
+windows send most touches through the wider levels and the full-grid argmax.
+
+Scenarios share one name (a static field of Scenario) so that runs of one shape and config
+share one compiled kernel, as in test_explore.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from hapjax import explore as ex
+from hapjax.materials import default_table
+from hapjax.params import ExploreConfig, ExploreParams
+from hapjax.scenarios import builtin_scenarios
+
+import reference as R
+
+H = 40
+B = 8
+
+
+@pytest.fixture(scope="module")
+def table():
+    return default_table()
+
+
+@pytest.fixture(scope="module")
+def scenarios(table):
+    return {n: dataclasses.replace(sc, name="kw") for n, sc in builtin_scenarios(table).items()}
+
+
+@partial(jax.jit, static_argnames=("config", "kernel", "radii"))
+def _run(table, sc, keys, config, kernel, radii=None):
+    params = ex.broadcast_params(ExploreParams(max_touches=H), keys.shape[0])
+    if radii is None:
+        return ex.run_batch(table, sc, params, keys, config, True, kernel)
+    return ex.trials_window(table, sc, params, keys, config, True, radii=radii)
+
+
+def _same(a, b, what):
+    act = np.asarray(b.active, bool)
+    np.testing.assert_array_equal(np.asarray(a.active, bool), act, err_msg=what)
+    np.testing.assert_array_equal(np.where(act, np.asarray(a.path), -1), np.where(act, np.asarray(b.path), -1),
+                                  err_msg=what)
+    for f in ("l", "gamma", "covered", "e", "c"):
+        np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)), err_msg=f"{what}: {f}")
+
+
+@pytest.mark.parametrize("tie", ["first", "random"])
+@pytest.mark.parametrize("fill", ["nearest", "prior"])
+def test_window_equals_incremental(table, scenarios, fill, tie):
+    """Every scenario: the windowed kernel's traces are the incremental kernel's, touch for touch."""
+    cfg = ExploreConfig(fill=fill, tie=tie, horizon=H)
+    keys = ex.trial_keys(3, np.arange(B))
+    for name, sc in scenarios.items():
+        w = _run(table, sc, keys, cfg, "fast")
+        _same(w, _run(table, sc, keys, cfg, "incremental"), f"{name}/{fill}/{tie}")
+        assert w.n_full.shape == (B, 2)
+
+
+@pytest.mark.parametrize("fill", ["nearest", "prior"])
+def test_tiny_windows_go_through_every_level(table, scenarios, fill):
+    """Windows of half-width 1 and 2 prove few touches: most go on to the second window and to
+    the full grid, through both the gathered slots and the whole-batch branch. The trials stay
+    those of the incremental kernel."""
+    cfg = ExploreConfig(fill=fill, horizon=H)
+    keys = ex.trial_keys(5, np.arange(B))
+    sc = scenarios["III"]
+    w = _run(table, sc, keys, cfg, "fast", radii=(1, 2))
+    _same(w, _run(table, sc, keys, cfg, "incremental"), f"III/{fill} radii (1, 2)")
+    passed = np.asarray(w.n_full).sum(axis=0)
+    touches = int(np.sum(w.l))
+    assert passed[0] > touches // 8, (passed, touches)     # the first window often not proved
+    assert passed[1] > 0, passed                            # some reach the full grid
+
+
+def test_fast_kernel_proves_most_touches(table, scenarios):
+    """On the paper's scenarios with 'nearest' the first window settles ≥ 90 % of the touches."""
+    cfg = ExploreConfig(horizon=H)
+    keys = ex.trial_keys(0, np.arange(B))
+    for name, sc in scenarios.items():
+        w = _run(table, sc, keys, cfg, "fast")
+        frac = float(np.sum(np.asarray(w.n_full)[:, 0])) / float(np.sum(w.l))
+        assert frac < 0.1, (name, frac)
+
+
+@settings(max_examples=40, deadline=None)
+@given(a=st.floats(0.2, 6.0), b=st.floats(0.2, 6.0), s=st.floats(0.0, 1.0))
+def test_log_beta_sup_bounds_the_clipped_density(a, b, s):
+    """log_beta_sup(s) ≥ max of log_beta over x ∈ [0, s] (SciPy, fine grid incl. the ends), and
+    is attained: it is no more than the grid's max plus the grid's resolution error."""
+    sup = float(ex.log_beta_sup(jnp.float32(s), jnp.float32(a), jnp.float32(b)))
+    xs = np.concatenate([np.linspace(0.0, s, 20001), [s]])
+    ref = float(np.max(R.log_beta(xs, a, b)))
+    assert sup >= ref - 1e-4 * max(1.0, abs(ref))
+    # the sup is a value of the density at a point of [0, s] (an end or x*): not above its max
+    xstar = np.clip((a - 1) / (a + b - 2) if a + b != 2 else 0.0, 0.0, s)
+    exact = float(np.max(R.log_beta(np.array([0.0, s, xstar]), a, b)))
+    assert sup == pytest.approx(max(exact, ref), rel=1e-4, abs=1e-4)
+
+
+def test_tile_shape():
+    assert ex._tile_shape((30, 60, 1)) == (5, 10, 1)
+    for shape in [(31, 7, 3), (64, 12, 10), (1, 1, 1)]:
+        t = ex._tile_shape(shape)
+        assert all(s % q == 0 and s // q <= 8 for s, q in zip(shape, t)), (shape, t)
+
+
+def test_window_fits_guards_the_int32_key():
+    assert ex.window_fits((30, 60, 1), 10000)
+    assert not ex.window_fits((500, 500, 100), 10000)
+
+
+def test_block_saliency_is_the_map_saliency():
+    """The Sobel of an edge-padded block equals target.saliency on the map, bit for bit."""
+    rng = np.random.default_rng(0)
+    for shape in [(9, 11, 1), (6, 7, 5)]:
+        om = jnp.asarray(np.round(rng.random(shape) * 2**20) / 2**20, jnp.float32)
+        full = np.asarray(ex.tar.saliency(om))
+        blk = np.asarray(ex._block_saliency(jnp.pad(om, 1, mode="edge"), one_layer=shape[2] == 1))
+        np.testing.assert_array_equal(blk, full)
