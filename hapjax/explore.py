@@ -115,8 +115,10 @@ def _finish(scenario, l, gamma, n_cov, ys, params, trace):
     res = TrialResult(l=l, gamma=gamma, gamma_per_l=gamma / lf, covered=covered)
     if trace:
         v, ec, active = ys
+        # touches after the stop never happened: zero them, whatever a kernel computed there
         res = TrialResult(l=l, gamma=gamma, gamma_per_l=gamma / lf, covered=covered,
-                          path=v, e=ec[..., 0], c=ec[..., 1], active=active)
+                          path=jnp.where(active, v, 0), e=jnp.where(active, ec[..., 0], 0.0),
+                          c=jnp.where(active, ec[..., 1], 0.0), active=active)
     return res
 
 
