@@ -109,7 +109,8 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
       chunk: trials per compiled batch (memory follows it).
       trace: keep per-touch voxels and samples.
-      kernel: 'fast' (incremental) or 'dense' (reference).
+      kernel: 'fast' (windowed, proved argmax; default), 'incremental', 'minor' or 'dense'
+        (the reference); all give the same trials touch for touch.
       progress: tqdm bar on stderr.
 
     Returns:
