@@ -7,9 +7,11 @@ Exploration (touches per second, Scenario II, `nearest`, the paper's stop rule b
 - ``incremental``: the per-trial incremental kernel with a full-grid argmax (vmapped);
 - ``fast``: the windowed kernel with a proved argmax (the engine's default).
 Perception (classified samples per second, 5 samples a trial, λ = 0.5): a plain vectorised NumPy
-classifier, and `confusion.classify_batch` at each chunk size.
+classifier, `confusion.classify_batch` on pre-built keys, and the whole study driver
+`confusion.confusion_counts` (keys, classify, count on device), at each chunk size.
 
-Every configuration is compiled first (compile time measured apart, with `jit(...).lower().compile()`),
+Every configuration is compiled first (compile time measured apart, with `jit(...).lower().compile()`;
+for perception the first call, compile plus one run),
 then timed `repeats` times, the repeats interleaved across configurations so that a noisy
 machine slows all of them alike; medians are reported, with ratios from the same run. Peak
 memory is the process's resident high-water mark after each configuration (configurations run
@@ -92,8 +94,6 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
       One row per configuration: kernel, batch, trials, touches, median_s, touches_per_s,
       compile_s, peak_rss_mb, the ratios to the NumPy and dense baselines, and the machine.
     """
-    import jax
-
     from hapjax import explore as ex
     from hapjax.materials import default_table
     from hapjax.params import ExploreConfig, ExploreParams
@@ -124,7 +124,7 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         rss[(k, b)] = _peak_rss_mb()
         if progress:
             progress(f"compiled {k} batch {b} in {compile_s[(k, b)]:.1f} s")
-    fns = {kb: f for kb, f in calls.items()}
+    fns = dict(calls)
     ref = _load_reference(root) if numpy_trials else None
     if ref is not None:
         m, task, start = np.asarray(sc.materials), tuple(int(t) for t in sc.task), np.asarray(sc.start)
@@ -202,6 +202,16 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
         fns[("classify_batch", chunk)] = run
         work[("classify_batch", chunk)] = nb * chunk * samples
         rss[("classify_batch", chunk)] = _peak_rss_mb()
+        per = max(1, trials // n)
+
+        def counts(chunk=chunk, per=per):
+            confusion.confusion_counts(table, per, samples=(1, samples), noises=(0.5,), seed=0, chunk=chunk)
+        t0 = time.perf_counter()
+        counts()
+        compile_s[("confusion_counts", chunk)] = time.perf_counter() - t0
+        fns[("confusion_counts", chunk)] = counts
+        work[("confusion_counts", chunk)] = per * n * samples
+        rss[("confusion_counts", chunk)] = _peak_rss_mb()
     t = table.as_numpy()
     arr = [np.asarray(t[k], np.float64) for k in ("mu_E", "sigma_E", "mu_C", "sigma_C")]
     m = np.arange(numpy_trials) % n
@@ -214,7 +224,7 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
     mach = _machine()
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     return [dict(timestamp=stamp, study="perception", scenario="", fill="", kernel=k, batch=b,
-                 trials=(numpy_trials if k == "numpy" else -(-trials // b) * b), work=work[(k, b)],
+                 trials=work[(k, b)] // samples, work=work[(k, b)],
                  repeats=repeats, median_s=round(med[(k, b)], 5),
                  all_s=" ".join(f"{x:.4f}" for x in times[(k, b)]), per_s=round(rate[(k, b)], 1),
                  compile_s=round(compile_s.get((k, b), 0.0), 2),

@@ -49,7 +49,7 @@ class TrialResult:
     e: jax.Array | None = None
     c: jax.Array | None = None
     active: jax.Array | None = None    # touch j happened (j < l)
-    n_full: jax.Array | None = None    # windowed kernel: touches that needed the full argmax
+    n_full: jax.Array | None = None    # windowed kernel: (levels,) touches past each window level
 
 
 def flat_index(xyz, shape):
@@ -75,11 +75,23 @@ def _window_at(table, xyz, shape):
     return jax.lax.dynamic_slice(table, (X - 1 - xyz[0], Y - 1 - xyz[1], Z - 1 - xyz[2]), shape)
 
 
+def max_sq_distance(shape) -> int:
+    """The largest squared distance between voxel centres, ‖shape − 1‖²."""
+    return sum((s - 1) ** 2 for s in shape)
+
+
+def log_inhibition(params: ExploreParams, shape, d2):
+    """log P(I|O) at squared voxel distances d2 from ô, I from eq:inhibition_level_cell_v.
+
+    Every kernel takes log P(I|O) from here (as tables), so all get the same bits.
+    """
+    d = jnp.sqrt(jnp.asarray(d2, jnp.float32)) / tar.d_max(shape)
+    return tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b)
+
+
 def log_inhibition_table(params: ExploreParams, shape):
-    """log P(I|O) for every offset, I from eq:inhibition_level_cell_v: (2X−1, 2Y−1, 2Z−1)."""
-    d = jnp.sqrt(offsets_sq(shape)) / tar.d_max(shape)
-    I = tar.inhibition(d, params.alpha, params.beta)
-    return tar.log_beta(I, params.beta_I_a, params.beta_I_b)
+    """log P(I|O) for every offset: (2X−1, 2Y−1, 2Z−1)."""
+    return log_inhibition(params, shape, offsets_sq(shape))
 
 
 def _touch_common(table, scenario, params, key, j, v, l, gamma, done, n_cov, covered):
@@ -302,10 +314,8 @@ def trials_minor(table: MaterialTable, scenario: Scenario, params: ExploreParams
     lanes = jnp.arange(B)
     a, b = scenario.task[0], scenario.task[1]
     coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)                   # (V, 3)
-    d2max = (X - 1) ** 2 + (Y - 1) ** 2 + (Z - 1) ** 2
     # log P(I|O) as a function of the integer squared distance, one column per trial
-    d = jnp.sqrt(jnp.arange(d2max + 1, dtype=jnp.float32))[:, None] / tar.d_max(shape)
-    LI_tab = tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b)
+    LI_tab = log_inhibition(params, shape, jnp.arange(max_sq_distance(shape) + 1)[:, None])
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)       # (B,)
     nearest = config.fill == "nearest"
     # sensing and the stop-rule bookkeeping are per trial: the shared `_touch_common`, vmapped
@@ -378,24 +388,6 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def _block_saliency(F, one_layer=False):
-    """S (eq:ssDetermination) of the interior of a block of Ω that carries a one-voxel halo.
-
-    Ω lies on a 2^-20 grid, so every Sobel sum is exact and any order of the additions gives
-    the bits of `target.saliency` on the whole map.
-
-    Args:
-      F: (a, b, c) block; returns (a−2, b−2, c−2).
-      one_layer: the grid is one voxel thick (c = 3, the halo in z replicates the layer): s_z = 0
-        and the z smoothing is 4×, as in `target.saliency`.
-    """
-    if one_layer:
-        s = [jnp.abs(tar._sobel_axis(F[:, :, 1], ax, 2) * 4.0) for ax in range(2)]
-        return (jnp.maximum(s[0], s[1]) / 16.0)[:, :, None]
-    s = [jnp.abs(tar._sobel_axis(F, ax)) for ax in range(3)]
-    return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
-
-
 def log_beta_sup(s, a, b):
     """max of `target.log_beta(x, a, b)` over x ∈ [0, s], s ∈ [0, 1] (an upper bound for a proof).
 
@@ -403,15 +395,14 @@ def log_beta_sup(s, a, b):
     maximum over an interval is at one of its ends or at x* clipped into it.
     """
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    xs = jnp.clip(jnp.nan_to_num(xs), 0.0, s)
+    xs = jnp.clip(xs, 0.0, s)
     return jnp.maximum(jnp.maximum(tar.log_beta(jnp.zeros_like(s), a, b), tar.log_beta(s, a, b)),
                        tar.log_beta(xs, a, b))
 
 
 def window_fits(shape, horizon) -> bool:
     """The windowed kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
-    d2max = sum((s - 1) ** 2 for s in shape)
-    return (d2max + 1) * (horizon + 1) < 2**31
+    return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
 
 
 def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
@@ -449,7 +440,6 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     H = config.horizon
     a, b = scenario.task[0], scenario.task[1]
     nearest = config.fill == "nearest"
-    d2max = (X - 1) ** 2 + (Y - 1) ** 2 + (Z - 1) ** 2
     tsh = _tile_shape(shape)
     T = tuple(s // t for s, t in zip(shape, tsh))
     coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)                      # (V, 3)
@@ -472,11 +462,10 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
 
     def setup(p):
         """Per-trial tables of log P(I|O): by offset (full grid), its suffix max by d², windows'."""
-        d = jnp.sqrt(jnp.arange(d2max + 1, dtype=jnp.float32)) / tar.d_max(shape)
-        LI_d2 = tar.log_beta(tar.inhibition(d, p.alpha, p.beta), p.beta_I_a, p.beta_I_b)
+        LI_d2 = log_inhibition(p, shape, jnp.arange(max_sq_distance(shape) + 1))
         LI_sup = jax.lax.cummax(LI_d2[::-1])[::-1]
         wins = tuple(LI_d2[od2] for _, _, _, od2 in levels)
-        return LI_d2[offsets_sq(shape).astype(jnp.int32)], LI_sup, wins
+        return log_inhibition_table(p, shape), LI_sup, wins
 
     LI_tab, LI_sup, LI_wins = jax.vmap(setup)(params)
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)     # (B,)
@@ -528,7 +517,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             xyz = unflatten(v, shape)
             F = jax.lax.dynamic_slice(jnp.pad(fill.reshape(shape), [(q + 1, q + 1) for q in rr], mode="edge"),
                                       xyz, tuple(2 * q + 3 for q in rr))
-            S = _block_saliency(F, one_layer=Z == 1)
+            # Ω lies on a 2^-20 grid: the Sobel sums are exact, the window's S is the map's bits
+            S = (tar.saliency_of_padded(F[:, :, 1], 2)[:, :, None] if Z == 1
+                 else tar.saliency_of_padded(F, 3))
             LUw = jax.lax.dynamic_slice(jnp.pad(LU.reshape(shape), [(q, q) for q in rr]), xyz,
                                         tuple(2 * q + 1 for q in rr))
             pos = [xyz[i] + offs[i] for i in range(3)]

@@ -104,16 +104,29 @@ def saliency(omega_map):
       S with the shape of omega_map.
     """
     if omega_map.shape[2] == 1:
-        # A one-voxel-thick grid: with replicate padding s_z = 0 and the z smoothing is
-        # (p + (p + p)) + p. Same operations in the same order as the 3-D path (bitwise equal), on a
-        # 2-D layout whose minor axis is Y (or the batch) instead of a size-1 Z.
-        padded = _edge_pad(omega_map[:, :, 0], 2)
+        return saliency_of_padded(_edge_pad(omega_map[:, :, 0], 2), 2)[:, :, None]
+    return saliency_of_padded(_edge_pad(omega_map, 3), 3)
+
+
+def saliency_of_padded(padded, n_spatial=3):
+    """S (eq:ssDetermination) of the interior of an Ω array that carries a one-voxel halo.
+
+    The halo is the map's edge-replicate padding, or the neighbours of a block cut from the
+    padded map (the windowed kernel); the result is (a−2, b−2, …) on the first `n_spatial` axes,
+    trailing axes (a batch) carried along.
+
+    Args:
+      padded: the haloed array.
+      n_spatial: 3, or 2 for a one-voxel-thick grid given without its z axis: with replicate
+        padding s_z = 0 and the z smoothing is (p + (p + p)) + p, the same operations in the same
+        order as the 3-D path (bitwise equal), on a layout whose minor axis is Y (or the batch).
+    """
+    if n_spatial == 2:
         s = []
         for ax in range(2):
             q = _sobel_axis(padded, ax, 2)
             s.append(jnp.abs((q + (q + q)) + q))
-        return (jnp.maximum(s[0], s[1]) / 16.0)[:, :, None]
-    padded = _edge_pad(omega_map, 3)
+        return jnp.maximum(s[0], s[1]) / 16.0
     s = [jnp.abs(_sobel_axis(padded, ax)) for ax in range(3)]
     return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
 

@@ -121,10 +121,12 @@ def test_window_fits_guards_the_int32_key():
 
 
 def test_block_saliency_is_the_map_saliency():
-    """The Sobel of an edge-padded block equals target.saliency on the map, bit for bit."""
+    """saliency_of_padded of the edge-padded map (as the window cuts it) is target.saliency, bit for bit."""
     rng = np.random.default_rng(0)
     for shape in [(9, 11, 1), (6, 7, 5)]:
         om = jnp.asarray(np.round(rng.random(shape) * 2**20) / 2**20, jnp.float32)
         full = np.asarray(ex.tar.saliency(om))
-        blk = np.asarray(ex._block_saliency(jnp.pad(om, 1, mode="edge"), one_layer=shape[2] == 1))
+        padded = jnp.pad(om, 1, mode="edge")
+        blk = np.asarray(ex.tar.saliency_of_padded(padded[:, :, 1], 2)[:, :, None] if shape[2] == 1
+                         else ex.tar.saliency_of_padded(padded, 3))
         np.testing.assert_array_equal(blk, full)
