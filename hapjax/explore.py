@@ -24,6 +24,7 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from hapjax import perception as per
 from hapjax import target as tar
@@ -94,12 +95,21 @@ def log_inhibition_table(params: ExploreParams, shape):
     return log_inhibition(params, shape, offsets_sq(shape))
 
 
-def _touch_common(table, scenario, params, key, j, v, l, gamma, done, n_cov, covered):
-    """Sense at v, update stop-rule bookkeeping. Returns (ec, ll, l, gamma, n_cov, covered, done, active)."""
+def touch_normals(key, j):
+    """The two standard normal draws of touch j of the trial with `key` (`perception.sense`'s)."""
+    return jax.random.normal(jax.random.fold_in(key, j), (2,), jnp.float32)
+
+
+def _touch_common(table, scenario, params, key, j, v, l, gamma, done, n_cov, covered, z=None):
+    """Sense at v, update stop-rule bookkeeping. Returns (ec, ll, l, gamma, n_cov, covered, done, active).
+
+    z: touch j's draws `touch_normals(key, j)` when drawn ahead (the windowed kernel draws a scan
+    block's at once); drawn here otherwise. Either way the same bits.
+    """
     shape = scenario.shape
     active = ~done
     m = scenario.materials.reshape(-1)[v]
-    ec = per.sense(jax.random.fold_in(key, j), table, m, params.noise)
+    ec = per.sense_from(touch_normals(key, j) if z is None else z, table, m, params.noise)
     ll = per.log_likelihood(table, ec[0], ec[1])
     # coverage: benchmark voxels within Chebyshev distance 1 of v (3×3×3 window, padded grid)
     xyz = unflatten(v, shape)
@@ -204,22 +214,30 @@ def trial(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: 
 BLOCK = 8
 
 
-def _run_steps(step, init, horizon, trace, return_state=False):
+def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None):
     """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done.
+
+    `step(state, j)` gets the touch index j, or `(j, x_j)` with `block_inputs`: a function of a
+    block's touch indices (BLOCK,) returning per-touch inputs with a leading (BLOCK,) axis,
+    computed once per block.
 
     Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon` (and the
     final state with `return_state`).
     """
     n_blocks = -(-horizon // BLOCK)
     if trace:
-        _, y0 = jax.eval_shape(step, init, jnp.int32(0))
+        j0 = jnp.int32(0)
+        x0 = j0 if block_inputs is None else (
+            j0, jax.tree_util.tree_map(lambda q: q[0], block_inputs(jnp.arange(BLOCK))))
+        _, y0 = jax.eval_shape(step, init, x0)
         bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n_blocks * BLOCK,) + a.shape, a.dtype), y0)
     else:
         bufs = None
 
     def body(carry):
         s, b, bufs = carry
-        s, ys = jax.lax.scan(step, s, b * BLOCK + jnp.arange(BLOCK))
+        js = b * BLOCK + jnp.arange(BLOCK)
+        s, ys = jax.lax.scan(step, s, js if block_inputs is None else (js, block_inputs(js)))
         if trace:
             bufs = jax.tree_util.tree_map(
                 lambda buf, y: jax.lax.dynamic_update_slice_in_dim(buf, y, b * BLOCK, 0), bufs, ys)
@@ -388,21 +406,58 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def log_beta_sup(s, a, b):
-    """max of `target.log_beta(x, a, b)` over x ∈ [0, s], s ∈ [0, 1] (an upper bound for a proof).
+def log_beta_sup(s, a, b, log_density=tar.log_beta):
+    """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [0, s], s ∈ [0, 1] (for a proof).
 
     (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
-    maximum over an interval is at one of its ends or at x* clipped into it.
+    maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at 0
+    and x* take the shape of a and b (one per trial), only the one at s that of s.
     """
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    xs = jnp.clip(xs, 0.0, s)
-    return jnp.maximum(jnp.maximum(tar.log_beta(jnp.zeros_like(s), a, b), tar.log_beta(s, a, b)),
-                       tar.log_beta(xs, a, b))
+    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b), -jnp.inf)
+    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b), log_density(s, a, b)), at_xs)
 
 
 def window_fits(shape, horizon) -> bool:
     """The windowed kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
     return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
+
+
+def _materialize(x, pred):
+    """x, in a buffer of its own: through a conditional, which XLA cannot fuse across.
+
+    `pred` is true at run time (the other branch is never taken). XLA:CPU otherwise fuses a
+    gather into a consumer that reads each element several times — the Sobel reads each Ω nine
+    times — and re-gathers at every read: 50 ns a voxel instead of 1.
+    """
+    return jax.lax.cond(pred, lambda q: q, jnp.zeros_like, x)
+
+
+def _window_level(r, shape):
+    """Static layout of the window of half-width r around ô, as a flat block.
+
+    The block is the window plus a one-voxel halo on each spatial axis (z dropped on a
+    one-voxel-thick grid), flattened in C order so that every pass over it runs along one long
+    minor axis. Entry k of its Sobel (`target.saliency_of_flat`) is at flat block position
+    k + Σ strides; entries on the halo's columns are junk and get log P(I|O) = −∞.
+    """
+    X, Y, Z = shape
+    two_d = Z == 1
+    sd = 2 if two_d else 3
+    rr = tuple(min(r, s - 1) for s in shape)
+    outside = [(q + 1) ** 2 for q, s in zip(rr, shape) if q < s - 1]
+    Wb = tuple(2 * q + 3 for q in rr[:sd])
+    st = tuple(int(np.prod(Wb[i + 1:])) for i in range(sd))
+    n_out = int(np.prod(Wb)) - 2 * sum(st)
+    idx = np.stack(np.unravel_index(np.arange(n_out) + sum(st), Wb), -1)        # (n_out, sd)
+    junk = np.any((idx[:, 1:] == 0) | (idx[:, 1:] == np.asarray(Wb[1:]) - 1), axis=-1)
+    off = idx - 1 - np.asarray(rr[:sd])                                          # offset from ô
+    if two_d:
+        off = np.concatenate([off, np.zeros((n_out, 1), int)], -1)
+    return dict(rr=rr, d2_out=min(outside) if outside else None, Wb=Wb, st=st, n_out=n_out,
+                od2=jnp.asarray(np.where(junk, 0, np.sum(off**2, -1)), jnp.int32),
+                junk=jnp.asarray(junk),
+                voff=jnp.asarray((off[:, 0] * Y + off[:, 1]) * Z + off[:, 2], jnp.int32))
 
 
 def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
@@ -411,24 +466,29 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     """A batch of trials whose argmax is searched in windows around ô and proved (the engine).
 
     The same trial as `trial` and `trial_dense`, touch for touch. Per touch and trial:
-    - the touched voxel's posterior, U, Ω and log P(U|O); the nearest-visited fill in one pass
-      over the grid, with the key d²·H + (first-visit touch): the smallest key owns a voxel
-      (nearest, earliest among equidistant), and on a revisit v's own cell takes its new Ω;
+    - sense (a scan block's normal draws drawn at once); the touched voxel's posterior, U, Ω and
+      log P(U|O) (log-likelihoods stored by first-visit touch, not by voxel); the nearest-visited
+      fill in one pass over the grid, with the key d²·H + (first-visit touch): the smallest key
+      owns a voxel (nearest, earliest among equidistant), and on a revisit v's own cells take
+      its new Ω;
     - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
       neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
       tile's max S for `prior`;
-    - the score (eq:equationMain) only in the (2r+1)³ window around ô: S from the Sobel of the
-      window's Ω (edge-replicated at the border), stored log P(U|O), log P(I|O) of the window's
-      fixed offsets; its best voxel, ties to the lowest flat index.
+    - the score (eq:equationMain) only in the (2r+1)³ window around ô, batched as one flat block
+      per trial: Ω gathered with clamped coordinates (the edge replication), its Sobel, log P(U|O)
+      from a copy padded with −∞ outside the grid, log P(I|O) of the window's fixed offsets; the
+      best voxel, ties to the lowest flat index.
     The window's best is the global argmax when it beats by PROOF_MARGIN every tile's bound
     sup{log P(I|O) beyond the tile's distance from ô and beyond the window} + R̂. Trials not
     proved (or, with random ties, tied in the window) go on to the next, wider window, gathered
-    into a few slots (all trials at once when more), and finally to the full argmax.
+    into a few slots (as many rounds of slots as needed), and finally to the full argmax.
+    With P(S|O,T)'s b = 1 for every trial (the paper's Beta(3, 1)), log P(S|O,T) skips its zero
+    (b − 1)·log(1 − S) term (`target.log_beta_b1`, the same bits).
 
     Args:
       params: ExploreParams with leaves of shape (B,); keys: (B,) trial keys.
-      radii: window half-widths, level by level (static).
+      radii: window half-widths, level by level, increasing (static).
 
     Returns:
       TrialResult with a leading batch axis (B,); `n_full` (B, levels) counts the touches that
@@ -440,146 +500,184 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     H = config.horizon
     a, b = scenario.task[0], scenario.task[1]
     nearest = config.fill == "nearest"
+    two_d = Z == 1
     tsh = _tile_shape(shape)
     T = tuple(s // t for s, t in zip(shape, tsh))
-    coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)                      # (V, 3)
     tlo = jnp.stack(jnp.meshgrid(*(jnp.arange(n, dtype=jnp.int32) * t for n, t in zip(T, tsh)),
                                  indexing="ij"), -1).reshape(-1, 3)                # tile boxes
     thi = tlo + jnp.asarray(tsh, jnp.int32) - 1
     big = jnp.iinfo(jnp.int32).max
+    ax_c = [jnp.arange(s, dtype=jnp.int32) for s in shape]                          # coordinates
 
-    # window levels: half-widths per axis, offsets, the nearest squared distance outside
+    if list(radii) != sorted(radii):
+        raise HapjaxError(f"window radii must increase, got {radii}")
     levels = []
     for r in radii:
-        rr = tuple(min(r, s - 1) for s in shape)
-        outside = [(q + 1) ** 2 for q, s in zip(rr, shape) if q < s - 1]
-        offs = [jnp.arange(-q, q + 1, dtype=jnp.int32) for q in rr]
-        od2 = offs[0][:, None, None] ** 2 + offs[1][None, :, None] ** 2 + offs[2][None, None, :] ** 2
-        levels.append((rr, min(outside) if outside else None, offs, od2))
-        if not outside:
+        levels.append(_window_level(r, shape))
+        if levels[-1]["d2_out"] is None:
             break                   # this window always covers the grid: no wider level
-    wide_enough = levels[-1][1] is None
+    wide_enough = levels[-1]["d2_out"] is None
+    # log P(U|O) is kept padded by the widest window's halo, −∞ outside the grid
+    pw = tuple(0 if (two_d and i == 2) else q + 1 for i, q in enumerate(levels[-1]["rr"]))
+    Psh = tuple(s + 2 * w for s, w in zip(shape, pw))
+    pwa = jnp.asarray(pw, jnp.int32)
+    # the fill and the ownership keys are (X, Y·Z) per trial: the grid pass runs along whole rows
+    # (a flat (V,) layout made XLA re-derive (x, y) from the flat index at every voxel)
+    YZ = Y * Z
 
     def setup(p):
-        """Per-trial tables of log P(I|O): by offset (full grid), its suffix max by d², windows'."""
+        """Per-trial tables of log P(I|O): by d², its suffix max (sup beyond each d²), windows'."""
         LI_d2 = log_inhibition(p, shape, jnp.arange(max_sq_distance(shape) + 1))
-        LI_sup = jax.lax.cummax(LI_d2[::-1])[::-1]
-        wins = tuple(LI_d2[od2] for _, _, _, od2 in levels)
-        return log_inhibition_table(p, shape), LI_sup, wins
+        LI_sup = jax.lax.associative_scan(jnp.maximum, LI_d2, reverse=True)
+        wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[L["od2"]]) for L in levels)
+        return LI_d2, LI_sup, wins
 
-    LI_tab, LI_sup, LI_wins = jax.vmap(setup)(params)
+    LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params)
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)     # (B,)
+    S_b1 = jnp.all(params.beta_S_b == 1.0)
+
+    def log_S(fn, x, p):
+        """fn(x, a, b, log_density) with P(S|O,T)'s (K, 1) parameters, `log_beta_b1` when b = 1."""
+        a_, b_ = p.beta_S_a[:, None], p.beta_S_b[:, None]
+        return jax.lax.cond(S_b1, lambda x: fn(x, a_, b_, tar.log_beta_b1),
+                            lambda x: fn(x, a_, b_, tar.log_beta), x)
+
+    # tiles drop the axes of one tile (a one-voxel-thick grid's z): XLA:CPU vectorises along
+    # the minor axis only
+    t_axes = [i for i in range(3) if T[i] > 1]
+    Tq = tuple(T[i] for i in t_axes)
 
     def tiles_of(m, red):
-        """Per-tile reduction of a (V,) map: (Tx, Ty, Tz)."""
-        return red(m.reshape(T[0], tsh[0], T[1], tsh[1], T[2], tsh[2]), axis=(1, 3, 5))
+        """Per-tile reduction of a map with V voxels (any shape): shape Tq."""
+        dims = [q for i in range(3) for q in (T[i], tsh[i])]
+        keep = [k for k, q in enumerate(dims) if q > 1 or (k % 2 == 0 and k // 2 in t_axes)]
+        inner = tuple(n for n, k in enumerate(keep) if k % 2 == 1)
+        return red(m.reshape([dims[k] for k in keep]), axis=inner)
 
     def with_neighbours(t, red):
         """Each tile's reduction together with its neighbour tiles' (edge-clamped)."""
-        for ax in range(3):
+        for ax in range(t.ndim):
             n = t.shape[ax]
-            if n > 1:
-                q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(3)], mode="edge")
-                t = red(red(jax.lax.slice_in_dim(q, 0, n, axis=ax), jax.lax.slice_in_dim(q, 1, n + 1, axis=ax)),
-                        jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
+            q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(t.ndim)], mode="edge")
+            t = red(red(jax.lax.slice_in_dim(q, 0, n, axis=ax), jax.lax.slice_in_dim(q, 1, n + 1, axis=ax)),
+                    jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
         return t
 
-    def update(p, v, j, ll, loglik, LU, LU_t, fill, own, tfirst):
-        """Posterior, U, Ω of the touched voxel; the fill; bounds per tile (R̂)."""
-        row = loglik[v] + ll
+    def update(p, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst):
+        """Posterior, U, Ω of the touched voxel; the fill; per tile max log P(U|O) and Ŝ."""
+        tv = jnp.minimum(tfirst[v], j)            # v's first visit: its log-likelihood slot
+        tfirst = tfirst.at[v].set(tv)
+        row = loglik[tv] + ll
         lp = per.normalize(row)
         Uv, Ov = tar.uncertainty(lp), tar.omega(lp, a, b)
-        loglik = loglik.at[v].set(row)
-        LU = LU.at[v].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b))
+        loglik = loglik.at[tv].set(row)
         xyz = unflatten(v, shape)
-        tv = jnp.minimum(tfirst[v], j)
-        tfirst = tfirst.at[v].set(tv)
+        LUp = LUp.at[flat_index(xyz + pwa, Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b))
         if nearest:
-            dq = coords - xyz
-            new = jnp.sum(dq * dq, axis=-1) * H + tv     # d²·H + first visit: the smallest owns
-            claim = new <= own                           # nearer, or v's own cell on a revisit
-            own = jnp.minimum(own, new)
-            fill = jnp.where(claim, Ov, fill)
+            d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
+            new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, YZ)) * H + tv
+            own = jnp.minimum(own, new)               # d²·H + first visit: the smallest owns
+            fill = jnp.where(own == new, Ov, fill)    # claimed: nearer, or v's own cell
             S_hat = (with_neighbours(tiles_of(fill, jnp.max), jnp.maximum)
                      - with_neighbours(tiles_of(fill, jnp.min), jnp.minimum))
         else:
-            fill = fill.at[v].set(Ov)
-            S_hat = tiles_of(tar.saliency(fill.reshape(shape)).reshape(-1), jnp.max)
+            fill = fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
+            S_hat = tiles_of(tar.saliency(fill.reshape(shape)), jnp.max)
         t0 = (xyz // jnp.asarray(tsh)) * jnp.asarray(tsh)
-        blk = jax.lax.dynamic_slice(LU.reshape(shape), t0, tsh)
-        LU_t = LU_t.at[t0[0] // tsh[0], t0[1] // tsh[1], t0[2] // tsh[2]].set(jnp.max(blk))
-        R_hat = LU_t.reshape(-1) + log_beta_sup(jnp.clip(S_hat.reshape(-1), 0.0, 1.0), p.beta_S_a, p.beta_S_b)
-        return loglik, LU, LU_t, fill, own, tfirst, R_hat
+        blk = jax.lax.dynamic_slice(LUp.reshape(Psh), t0 + pwa, tsh)
+        ti = t0 // jnp.asarray(tsh)
+        LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
+        return loglik, LUp, LU_t, fill, own, tfirst, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
 
-    def make_window(rr, d2_out, offs):
-        def window(p, v, LIw, LIs, LU, R_hat, fill):
-            """Best voxel of the window around v, and whether it is proved the global argmax."""
-            xyz = unflatten(v, shape)
-            F = jax.lax.dynamic_slice(jnp.pad(fill.reshape(shape), [(q + 1, q + 1) for q in rr], mode="edge"),
-                                      xyz, tuple(2 * q + 3 for q in rr))
-            # Ω lies on a 2^-20 grid: the Sobel sums are exact, the window's S is the map's bits
-            S = (tar.saliency_of_padded(F[:, :, 1], 2)[:, :, None] if Z == 1
-                 else tar.saliency_of_padded(F, 3))
-            LUw = jax.lax.dynamic_slice(jnp.pad(LU.reshape(shape), [(q, q) for q in rr]), xyz,
-                                        tuple(2 * q + 1 for q in rr))
-            pos = [xyz[i] + offs[i] for i in range(3)]
-            ok = [(q >= 0) & (q < shape[i]) for i, q in enumerate(pos)]
-            valid = ok[0][:, None, None] & ok[1][None, :, None] & ok[2][None, None, :]
-            flat = (pos[0][:, None, None] * Y + pos[1][None, :, None]) * Z + pos[2][None, None, :]
-            score = jnp.where(valid, LIw + LUw + tar.log_beta(S, p.beta_S_a, p.beta_S_b), -jnp.inf)
-            best = jnp.max(score)
+    def make_window(L):
+        rr, d2_out, Wb, st, n_out = L["rr"], L["d2_out"], L["Wb"], L["st"], L["n_out"]
+        sd = len(Wb)
+        ext = [w - (q + 1) for w, q in zip(pw, rr)]      # LUp's padding beyond this block's halo
+        lsz = (Wb[0] - 2,) + Wb[1:] + ((1,) if two_d else ())
+        lo_ = sum(st) - st[0]
+
+        def window(p, v, LIw, LIs, LUp, R_hat, fill):
+            """Batch level (K trials): each one's best window voxel, and whether it is proved."""
+            K = v.shape[0]
+            xyz = unflatten(v, shape)                                               # (K, 3)
+            cl = [jnp.clip(xyz[:, i, None] + jnp.arange(Wb[i]) - rr[i] - 1, 0, shape[i] - 1)
+                  for i in range(sd)]                          # edge replication: clamped
+            gi = (cl[0] * Y)[:, :, None] + cl[1][:, None, :]
+            if not two_d:
+                gi = gi[..., None] * Z + cl[2][:, None, None, :]
+            # v ≥ 0 always, but XLA cannot know it: the materialising conditional stays
+            F = _materialize(jnp.take_along_axis(fill.reshape(K, V), gi.reshape(K, -1), axis=1), v[0] >= 0)
+            # log P(U|O) of the block's interior rows (every column: the flat positions line up)
+            start = [xyz[:, i] + (1 if i == 0 else 0) + ext[i] for i in range(3)]
+            if two_d:
+                start[2] = xyz[:, 2]
+            LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(Psh), s0, lsz))(LUp, *start)
+            LUw = LUb.reshape(K, -1)[:, lo_: lo_ + n_out]
+            LS = log_S(lambda x, a_, b_, f: f(x, a_, b_), tar.saliency_of_flat(F, st), p)
+            score = LIw + LUw + LS
+            best = jnp.max(score, axis=1, keepdims=True)
             tied = score == best
-            nxt = jnp.min(jnp.where(tied, flat, V)).astype(jnp.int32)
+            nxt = jnp.min(jnp.where(tied, v[:, None] + L["voff"], V), axis=1).astype(jnp.int32)
             if d2_out is None:
-                proved = jnp.bool_(True)
+                proved = jnp.ones((K,), bool)
             else:   # every tile with voxels outside the window
-                inside = jnp.all((tlo >= xyz - jnp.asarray(rr)) & (thi <= xyz + jnp.asarray(rr)), axis=-1)
-                gap = jnp.maximum(jnp.maximum(tlo - xyz, xyz - thi), 0)
+                rra, c = jnp.asarray(rr), xyz[:, None]
+                inside = jnp.all((tlo >= c - rra) & (thi <= c + rra), axis=-1)
+                gap = jnp.maximum(jnp.maximum(tlo - c, c - thi), 0)
                 d2t = jnp.maximum(jnp.sum(gap * gap, axis=-1), d2_out)
-                bound = jnp.max(jnp.where(inside, -jnp.inf, LIs[d2t] + R_hat))
-                proved = best > bound + PROOF_MARGIN
+                bound = jnp.max(jnp.where(inside, -jnp.inf, jnp.take_along_axis(LIs, d2t, axis=1) + R_hat), axis=1)
+                proved = best[:, 0] > bound + PROOF_MARGIN
             if config.tie == "random":
-                proved = proved & (jnp.sum(tied) == 1)
+                proved = proved & (jnp.sum(tied, axis=1) == 1)
             return nxt, proved
-        return jax.vmap(window, in_axes=(0, 0, 0, 0, 0, 0, 0))
+        return window
 
-    def full(p, key, j, v, LIt, LU, fill):
-        """The full argmax (as `trial`)."""
-        LI = _window_at(LIt, unflatten(v, shape), shape).reshape(-1)
+    def full(p, key, j, v, LId2, LUp, fill):
+        """The full argmax (as `trial`), one trial."""
+        xyz = unflatten(v, shape)
+        d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
+        LI = LId2[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
         S = tar.saliency(fill.reshape(shape)).reshape(-1)
+        LU = jax.lax.slice(LUp.reshape(Psh), pw, tuple(w + s for w, s in zip(pw, shape))).reshape(-1)
         score = LI + LU + tar.log_beta(S, p.beta_S_a, p.beta_S_b)
         return _select(score, config, key, j), jnp.bool_(True)
 
-    windows = [make_window(rr, d2o, offs) for rr, d2o, offs, _ in levels]
+    windows = [make_window(L) for L in levels]
     vfull = jax.vmap(full, in_axes=(0, 0, None, 0, 0, 0, 0))
     vupdate = jax.vmap(update, in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
-    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0))
+    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     # slots of the wider levels: fewer and fewer trials get that far
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
     slots = [max(2, B // (8 * 4**i)) for i in range(n_more)]
 
+    def block_normals(js):
+        """A scan block's draws (BLOCK, B, 2), in one batched call rather than one per touch."""
+        return jax.vmap(lambda j: jax.vmap(lambda k: touch_normals(k, j))(keys))(js)
+
     def refine(fn, args, nxt, bad, K):
-        """Re-select the `bad` trials with `fn` (batched over its args): K of them in slots, or all."""
-        def few(nxt, bad):
-            ids = jnp.nonzero(bad, size=K, fill_value=B)[0]
+        """Re-select the `bad` trials with `fn` (batched over its args), K at a time in slots.
+
+        Returns the new targets and which of them `fn` did not prove either. A loop over slot
+        batches (none when no trial is bad) keeps one compiled copy of `fn`.
+        """
+        def body(c):
+            nxt, todo, still = c
+            ids = jnp.nonzero(todo, size=K, fill_value=B)[0]
             sub = jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args)
             got, ok = fn(*sub)
-            return nxt.at[ids].set(got, mode="drop"), bad.at[ids].set(~ok, mode="drop")
+            return (nxt.at[ids].set(got, mode="drop"), todo.at[ids].set(False, mode="drop"),
+                    still.at[ids].set(~ok, mode="drop"))
 
-        def every(nxt, bad):
-            got, ok = fn(*args)
-            return jnp.where(bad, got, nxt), bad & ~ok
+        nxt, _, still = jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (nxt, bad, jnp.zeros_like(bad)))
+        return nxt, still
 
-        n_bad = jnp.sum(bad, dtype=jnp.int32)
-        branch = jnp.where(n_bad == 0, 0, jnp.where(n_bad <= K, 1, 2))
-        return jax.lax.switch(branch, [lambda n, b: (n, b), few, every], nxt, bad)
-
+    in_grid = jnp.pad(jnp.ones(shape, bool), [(w, w) for w in pw]).reshape(-1)
     init = dict(
-        loglik=jnp.zeros((B, V, N), jnp.float32),
-        LU=jnp.broadcast_to(LU_one[:, None], (B, V)).astype(jnp.float32),
-        LU_t=jnp.broadcast_to(LU_one[:, None, None, None], (B,) + T).astype(jnp.float32),
-        fill=jnp.full((B, V), 0.5, jnp.float32),
-        own=jnp.full((B, V), big, jnp.int32),
+        loglik=jnp.zeros((B, -(-H // BLOCK) * BLOCK, N), jnp.float32),     # by first-visit touch
+        LU=jnp.where(in_grid[None, :], LU_one[:, None], -jnp.inf).astype(jnp.float32),
+        LU_t=jnp.broadcast_to(LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
+        fill=jnp.full((B, X, YZ), 0.5, jnp.float32),
+        own=jnp.full((B, X, YZ), big, jnp.int32),
         tfirst=jnp.full((B, V), big, jnp.int32),
         covered=jnp.zeros((B,) + tuple(s + 2 for s in shape), bool),
         n_cov=jnp.zeros((B,), jnp.int32), l=jnp.zeros((B,), jnp.int32),
@@ -588,12 +686,14 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         n_full=jnp.zeros((B, max(n_more, 1)), jnp.int32),
     )
 
-    def step(s, j):
+    def step(s, jz):
+        j, z = jz
         v = s["target"]
         ec, ll, l, gamma, n_cov, covered, done, active = touch(
-            params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"])
-        loglik, LU, LU_t, fill, own, tfirst, R_hat = vupdate(
+            params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
+        loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
             params, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
+        R_hat = LU_t.reshape(B, -1) + log_S(log_beta_sup, S_hat, params)
         nxt, proved = windows[0](params, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
         passed = []
@@ -603,14 +703,15 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                               slots[i - 1])
         if not wide_enough:
             passed.append(bad)
-            nxt, bad = refine(lambda *q: vfull(q[0], q[1], j, *q[2:]), (params, keys, v, LI_tab, LU, fill),
+            nxt, bad = refine(lambda *q: vfull(q[0], q[1], j, *q[2:]), (params, keys, v, LI_d2, LU, fill),
                               nxt, bad, slots[-1])
         n_full = s["n_full"] + (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
         ns = dict(loglik=loglik, LU=LU, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt, n_full=n_full)
         return ns, ((v, ec, active) if trace else None)
 
-    (l, gamma, n_cov, ys), s = _run_steps(step, init, config.horizon, trace, return_state=True)
+    (l, gamma, n_cov, ys), s = _run_steps(step, init, config.horizon, trace, return_state=True,
+                                          block_inputs=block_normals)
     if trace:  # (horizon, B, …) → (B, horizon, …)
         ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
     res = _finish(scenario, l, gamma, n_cov, ys, params, trace)

@@ -72,8 +72,12 @@ def sense(key: jax.Array, table: MaterialTable, material: jax.Array, noise: jax.
     Returns:
       (2,) float32 array [e', c'].
     """
+    return sense_from(jax.random.normal(key, (2,), jnp.float32), table, material, noise)
+
+
+def sense_from(z: jax.Array, table: MaterialTable, material: jax.Array, noise: jax.Array) -> jax.Array:
+    """`sense` given its two standard normal draws z (drawn ahead, e.g. for a block of touches)."""
     sE, sC = noisy_std(table, noise)
-    z = jax.random.normal(key, (2,), jnp.float32)
     return jnp.stack([table.mu_E[material] + sE[material] * z[0],
                       table.mu_C[material] + sC[material] * z[1]])
 

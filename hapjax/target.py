@@ -40,6 +40,9 @@ def inhibition(d, alpha, beta):
       d: normalised distance ‖v − ô‖ / d_max, any shape, in [0, 1].
       alpha, beta: inhibition shape parameters (paper: 1.01, 9).
     """
+    # ‖v − ô‖ / d_max can round to 1 + 1 ulp at the largest distance (in float32, depending on
+    # how XLA fuses the sqrt and the division), and log(1 − d) is then NaN: d ∈ [0, 1] by definition
+    d = jnp.clip(d, 0.0, 1.0)
     logf = xlogy(alpha - 1.0, d) + xlogy(beta - 1.0, 1.0 - d) + log_theta(alpha, beta)
     return 1.0 - jnp.exp(logf)
 
@@ -131,6 +134,38 @@ def saliency_of_padded(padded, n_spatial=3):
     return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
 
 
+def saliency_of_flat(flat, strides):
+    """S (eq:ssDetermination) of a haloed block flattened in C order along the last axis.
+
+    The same sums as `saliency_of_padded`, on a layout whose minor axis is the whole block (XLA
+    vectorises along the minor axis only): each Sobel pass is three shifted slices of the flat
+    array. Leading axes (a batch) are carried along.
+
+    Args:
+      flat: (..., L) block with a one-voxel halo on each spatial axis, flattened.
+      strides: flat strides of the block's spatial axes, 2 (a one-voxel-thick grid without its
+        z axis, as `saliency_of_padded(·, 2)`) or 3.
+
+    Returns:
+      (..., L − 2·Σ strides): entry k is S at the block's voxel k + Σ strides. Entries whose voxel
+      lies on the halo are meaningless (the caller masks them).
+    """
+    s = []
+    for axis in range(len(strides)):
+        out = flat
+        for ax, st in enumerate(strides):
+            n = out.shape[-1]
+            lo, mid, hi = out[..., : n - 2 * st], out[..., st: n - st], out[..., 2 * st:]
+            out = hi - lo if ax == axis else (lo + (mid + mid)) + hi
+        if len(strides) == 2:
+            out = (out + (out + out)) + out
+        s.append(jnp.abs(out))
+    m = s[0]
+    for q in s[1:]:
+        m = jnp.maximum(m, q)
+    return m / 16.0
+
+
 def log_beta(x, a, b):
     """log of the Beta(a, b) density at x clipped to [EPS, 1 − EPS].
 
@@ -143,6 +178,13 @@ def log_beta(x, a, b):
     # (Sterbenz), so clip and log it directly; below 0.5 log1p(−x) keeps full precision.
     log1m = jnp.where(x >= 0.5, jnp.log(jnp.clip(1.0 - x, EPS, 0.5)), jnp.log1p(-lo))
     return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - betaln(a, b)
+
+
+def log_beta_b1(x, a, b):
+    """`log_beta` where b = 1: the (b − 1)·log(1 − x) term is then exactly 0 and is skipped
+    (a third of the logarithms). Bitwise equal to `log_beta` at b = 1; wrong for any other b."""
+    lo = jnp.clip(jnp.asarray(x, jnp.float32), EPS, 1.0 - EPS)
+    return (a - 1.0) * jnp.log(lo) - betaln(a, b)
 
 
 def log_target_posterior(I, U, S, params):

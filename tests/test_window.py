@@ -20,7 +20,8 @@ from hypothesis import given, settings, strategies as st
 from hapjax import explore as ex
 from hapjax.materials import default_table
 from hapjax.params import ExploreConfig, ExploreParams
-from hapjax.scenarios import builtin_scenarios
+from hapjax.scenarios import builtin_scenarios, make_scenario
+from hapjax import target as tar
 
 import reference as R
 
@@ -130,3 +131,73 @@ def test_block_saliency_is_the_map_saliency():
         blk = np.asarray(ex.tar.saliency_of_padded(padded[:, :, 1], 2)[:, :, None] if shape[2] == 1
                          else ex.tar.saliency_of_padded(padded, 3))
         np.testing.assert_array_equal(blk, full)
+
+
+def _run_params(table, sc, params, keys, config, kernel):
+    return jax.jit(partial(ex.run_batch, config=config, trace=True, kernel=kernel))(table, sc, params, keys)
+
+
+@pytest.mark.parametrize("fill", ["nearest", "prior"])
+def test_window_on_a_3d_grid(table, fill):
+    """A 9×11×5 grid (a 3-D block per window, the z halo, tiles along z): the windowed kernel's
+    trials are the incremental and the dense kernel's; the first window does not cover the grid,
+    so the proof and the wider level are exercised. (This test found log P(I|O) = NaN at the
+    largest distance of this grid under vmap: ‖v − ô‖/d_max rounded to 1 + 1 ulp; `inhibition`
+    now clips d to [0, 1].)"""
+    x, y, z = np.meshgrid(np.arange(9), np.arange(11), np.arange(5), indexing="ij")
+    m = np.where(x + 0.5 * y + 0.8 * z < 8.5, 7, 9)          # silicone | wood, a slanted plane
+    sc = make_scenario(m, (4, 1, 2), (7, 9), name="w3d")
+    cfg = ExploreConfig(fill=fill, horizon=30)
+    keys = ex.trial_keys(11, np.arange(B))
+    params = ex.broadcast_params(ExploreParams(max_touches=30), B)
+    w = _run_params(table, sc, params, keys, cfg, "fast")
+    _same(w, _run_params(table, sc, params, keys, cfg, "incremental"), f"3-D/{fill}")
+    _same(w, _run_params(table, sc, params, keys, cfg, "dense"), f"3-D/{fill} dense")
+    assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
+
+
+def test_window_with_a_general_beta_S(table, scenarios):
+    """P(S|O,T) with b ≠ 1 for some trials of the batch (the general log-density, not the b = 1
+    shortcut) and per-trial inhibition and Beta parameters: still the incremental kernel's trials."""
+    cfg = ExploreConfig(horizon=H)
+    keys = ex.trial_keys(2, np.arange(B))
+    params = ex.broadcast_params(ExploreParams(max_touches=H), B)
+    params = params.replace(beta_S_b=jnp.where(jnp.arange(B) % 2 == 0, 1.0, 1.5),
+                            beta_S_a=jnp.linspace(2.0, 4.0, B), beta=jnp.linspace(6.0, 12.0, B))
+    sc = scenarios["II"]
+    w = _run_params(table, sc, params, keys, cfg, "fast")
+    _same(w, _run_params(table, sc, params, keys, cfg, "incremental"), "II, mixed P(S|O,T)")
+
+
+def test_flat_saliency_is_the_padded_saliency():
+    """saliency_of_flat on a flattened haloed block is saliency_of_padded's interior, bit for bit
+    (a batch of blocks, 2-D and 3-D)."""
+    rng = np.random.default_rng(1)
+    for blk in [(7, 9), (5, 6, 7)]:
+        om = jnp.asarray(np.round(rng.random((4,) + blk) * 2**20) / 2**20, jnp.float32)
+        ref = np.asarray(jax.vmap(lambda q: tar.saliency_of_padded(q, len(blk)))(om))
+        st = tuple(int(np.prod(blk[i + 1:])) for i in range(len(blk)))
+        flat = np.asarray(tar.saliency_of_flat(om.reshape(4, -1), st))
+        k = np.arange(flat.shape[1]) + sum(st)
+        pos = np.stack(np.unravel_index(k, blk), -1)
+        interior = np.all((pos >= 1) & (pos <= np.asarray(blk) - 2), axis=-1)
+        got = flat[:, interior]
+        np.testing.assert_array_equal(got, ref.reshape(4, -1))
+
+
+@settings(max_examples=30, deadline=None)
+@given(x=st.floats(0.0, 1.0), a=st.floats(0.3, 6.0))
+def test_log_beta_b1_is_log_beta_at_b_1(x, a):
+    xs = jnp.asarray([x, 0.0, 1.0, 0.5, 1e-7], jnp.float32)
+    np.testing.assert_array_equal(np.asarray(tar.log_beta_b1(xs, jnp.float32(a), jnp.float32(1.0))),
+                                  np.asarray(tar.log_beta(xs, jnp.float32(a), jnp.float32(1.0))))
+
+
+def test_block_normals_are_the_per_touch_draws():
+    """The windowed kernel draws a scan block's normals at once; they are touch_normals(key, j)."""
+    keys = ex.trial_keys(4, np.arange(3))
+    js = jnp.arange(ex.BLOCK) + 16
+    batched = jax.vmap(lambda j: jax.vmap(lambda k: ex.touch_normals(k, j))(keys))(js)
+    for i in range(3):
+        for t, j in enumerate(np.asarray(js)):
+            np.testing.assert_array_equal(np.asarray(batched[t, i]), np.asarray(ex.touch_normals(keys[i], int(j))))
