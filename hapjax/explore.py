@@ -726,22 +726,31 @@ KERNEL_NAMES = ("fast", "incremental", "minor", "dense")
 _VMAPPED = {"incremental": trial, "dense": trial_dense}
 
 
-@partial(jax.jit, static_argnames=("config", "trace", "kernel"))
+@partial(jax.jit, static_argnames=("config", "trace", "kernel", "mesh"))
 def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
               config: ExploreConfig = ExploreConfig(), trace: bool = False,
-              kernel: str = "fast") -> TrialResult:
+              kernel: str = "fast", mesh=None) -> TrialResult:
     """vmap of one trial over a batch: `params` leaves and `keys` share the leading axis (B,).
 
     Args:
       params: ExploreParams whose leaves have shape (B,) (one setting per batch element).
       keys: (B,) trial keys, each fold_in(fold_in(seed, setting), trial).
+      mesh: a one-axis `jax.sharding.Mesh` over which params and keys are sharded (B a multiple
+        of its size), or None. The fast kernel then runs under `shard_map`: each device its own
+        slice of the batch, with its own window proofs and slots, no collectives per touch
+        (left to the SPMD partitioner, the batch-level slot logic synchronises the devices at
+        every touch). The other kernels are per-trial vmaps and are partitioned as they are.
     """
     if kernel not in KERNEL_NAMES:
         raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
     if kernel == "fast" and not window_fits(scenario.shape, config.horizon):
         kernel = "incremental"       # the ownership key would overflow int32: same trials, slower
     if kernel == "fast":
-        return trials_window(table, scenario, params, keys, config, trace)
+        fn = partial(trials_window, table, scenario, config=config, trace=trace)
+        if mesh is not None and mesh.size > 1:
+            spec = jax.sharding.PartitionSpec(mesh.axis_names[0])
+            fn = jax.shard_map(fn, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False)
+        return fn(params, keys)
     if kernel == "minor":
         return trials_minor(table, scenario, params, keys, config, trace)
     f = _VMAPPED[kernel]

@@ -513,7 +513,8 @@ class Executor:
         keys = _keys2(p.spec.seed, sid, t)
         params, keys = _shard((params, keys), self.mesh)
         res = explore.run_batch(self.table, self.scenarios[sc], params, keys,
-                                config=ExploreConfig(fill=fill, tie=tie, horizon=p.horizon))
+                                config=ExploreConfig(fill=fill, tie=tie, horizon=p.horizon),
+                                mesh=self.mesh)
         return {"l": np.asarray(res.l, np.int32)[:n],
                 "gamma": np.asarray(res.gamma, np.float32)[:n],
                 "gamma_per_l": np.asarray(res.gamma_per_l, np.float32)[:n],

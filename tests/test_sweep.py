@@ -211,7 +211,7 @@ def test_hundred_value_sweep_compiles_once(tmp_path, monkeypatch):
         return inner(*a, **k)
 
     monkeypatch.setattr(explore, "run_batch",
-                        jax.jit(counted, static_argnames=("config", "trace", "kernel")))
+                        jax.jit(counted, static_argnames=("config", "trace", "kernel", "mesh")))
     # two scenarios of the same shape: two groups, still one compile
     spec = sweep.make_spec("explore", 1, [("noise", "0:1:100"), ("max_touches", "12")],
                            scenarios=["I", "II"])

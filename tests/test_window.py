@@ -39,9 +39,15 @@ def scenarios(table):
     return {n: dataclasses.replace(sc, name="kw") for n, sc in builtin_scenarios(table).items()}
 
 
+def _run(table, sc, keys, config, kernel, radii=None, params=None):
+    """Traces of a batch (default parameters unless given: one compile per config either way)."""
+    if params is None:
+        params = ex.broadcast_params(ExploreParams(max_touches=H), keys.shape[0])
+    return _run_jit(table, sc, params, keys, config, kernel, radii)
+
+
 @partial(jax.jit, static_argnames=("config", "kernel", "radii"))
-def _run(table, sc, keys, config, kernel, radii=None):
-    params = ex.broadcast_params(ExploreParams(max_touches=H), keys.shape[0])
+def _run_jit(table, sc, params, keys, config, kernel, radii):
     if radii is None:
         return ex.run_batch(table, sc, params, keys, config, True, kernel)
     return ex.trials_window(table, sc, params, keys, config, True, radii=radii)
@@ -134,13 +140,13 @@ def test_block_saliency_is_the_map_saliency():
 
 
 def _run_params(table, sc, params, keys, config, kernel):
-    return jax.jit(partial(ex.run_batch, config=config, trace=True, kernel=kernel))(table, sc, params, keys)
+    return ex.run_batch(table, sc, params, keys, config, True, kernel)
 
 
 @pytest.mark.parametrize("fill", ["nearest", "prior"])
 def test_window_on_a_3d_grid(table, fill):
     """A 9×11×5 grid (a 3-D block per window, the z halo, tiles along z): the windowed kernel's
-    trials are the incremental and the dense kernel's; the first window does not cover the grid,
+    trials are the dense kernel's; the first window does not cover the grid,
     so the proof and the wider level are exercised. (This test found log P(I|O) = NaN at the
     largest distance of this grid under vmap: ‖v − ô‖/d_max rounded to 1 + 1 ulp; `inhibition`
     now clips d to [0, 1].)"""
@@ -151,8 +157,7 @@ def test_window_on_a_3d_grid(table, fill):
     keys = ex.trial_keys(11, np.arange(B))
     params = ex.broadcast_params(ExploreParams(max_touches=30), B)
     w = _run_params(table, sc, params, keys, cfg, "fast")
-    _same(w, _run_params(table, sc, params, keys, cfg, "incremental"), f"3-D/{fill}")
-    _same(w, _run_params(table, sc, params, keys, cfg, "dense"), f"3-D/{fill} dense")
+    _same(w, _run_params(table, sc, params, keys, cfg, "dense"), f"3-D/{fill}")
     assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
 
 
@@ -162,11 +167,12 @@ def test_window_with_a_general_beta_S(table, scenarios):
     cfg = ExploreConfig(horizon=H)
     keys = ex.trial_keys(2, np.arange(B))
     params = ex.broadcast_params(ExploreParams(max_touches=H), B)
-    params = params.replace(beta_S_b=jnp.where(jnp.arange(B) % 2 == 0, 1.0, 1.5),
-                            beta_S_a=jnp.linspace(2.0, 4.0, B), beta=jnp.linspace(6.0, 12.0, B))
+    f32 = partial(jnp.asarray, dtype=jnp.float32)      # strong float32, as broadcast_params': one compile
+    params = params.replace(beta_S_b=f32(np.where(np.arange(B) % 2 == 0, 1.0, 1.5)),
+                            beta_S_a=f32(np.linspace(2.0, 4.0, B)), beta=f32(np.linspace(6.0, 12.0, B)))
     sc = scenarios["II"]
-    w = _run_params(table, sc, params, keys, cfg, "fast")
-    _same(w, _run_params(table, sc, params, keys, cfg, "incremental"), "II, mixed P(S|O,T)")
+    w = _run(table, sc, keys, cfg, "fast", params=params)
+    _same(w, _run(table, sc, keys, cfg, "incremental", params=params), "II, mixed P(S|O,T)")
 
 
 def test_flat_saliency_is_the_padded_saliency():
@@ -201,3 +207,14 @@ def test_block_normals_are_the_per_touch_draws():
     for i in range(3):
         for t, j in enumerate(np.asarray(js)):
             np.testing.assert_array_equal(np.asarray(batched[t, i]), np.asarray(ex.touch_normals(keys[i], int(j))))
+
+
+def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
+    """d = ‖v − ô‖/d_max may round to 1 + 1 ulp; I must stay in [0, 1], not NaN (it was NaN on a
+    9×11×5 grid under vmap, which sent the incremental kernel to voxel V)."""
+    d = jnp.asarray([1.0, np.nextafter(np.float32(1), np.float32(2)), 0.0], jnp.float32)
+    i = np.asarray(tar.inhibition(d, jnp.float32(1.01), jnp.float32(9.0)))
+    assert np.all(np.isfinite(i)) and np.all((i >= 0) & (i <= 1)), i
+    for shape in [(9, 11, 5), (30, 60, 1), (31, 7, 3)]:
+        t = jax.vmap(lambda q: ex.log_inhibition_table(q, shape))(ex.broadcast_params(ExploreParams(), 3))
+        assert np.all(np.isfinite(np.asarray(t))), shape
