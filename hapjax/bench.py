@@ -5,7 +5,9 @@ Exploration (touches per second, Scenario II, `nearest`, the paper's stop rule b
   time, float64, its own RNG) — only from a repository checkout, where `tests/` exists;
 - ``dense``: the dense JAX reference kernel (every map recomputed, O(V²) a touch for `nearest`);
 - ``incremental``: the per-trial incremental kernel with a full-grid argmax (vmapped);
-- ``fast``: the windowed kernel with a proved argmax (the engine's default).
+- ``fast``: the windowed kernel with a proved argmax (the engine's default);
+- ``fast/Ndev``: the same under `shard_map` over all N devices, when more than one is visible
+  (e.g. ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` on a 2-core CPU).
 Perception (classified samples per second, 5 samples a trial, λ = 0.5): a plain vectorised NumPy
 classifier, `confusion.classify_batch` on pre-built keys, and the whole study driver
 `confusion.confusion_counts` (keys, classify, count on device), at each chunk size.
@@ -103,21 +105,36 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
     sc = dataclasses.replace(load_scenario(scenario, table), name="")
     cfg = ExploreConfig(fill=fill, horizon=max_touches)
     params = ExploreParams(max_touches=max_touches)
+    import jax
+
+    n_dev = jax.device_count()
     configs = [(k, b) for b in sorted(batches) for k in kernels]
+    if n_dev > 1 and "fast" in kernels:   # the fast kernel under shard_map over every device
+        configs += [(f"fast/{n_dev}dev", b) for b in sorted(batches) if b % n_dev == 0]
     if dense_trials:
         configs.append(("dense", dense_trials))
+    mesh = None
+    if n_dev > 1:
+        from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+
+        mesh = Mesh(np.array(jax.devices()), ("batch",))
+        shard = lambda t: jax.device_put(t, NamedSharding(mesh, P("batch")))   # noqa: E731
+        tab_r, sc_r = jax.device_put((table, sc), NamedSharding(mesh, P()))
     calls, touches, compile_s, rss = {}, {}, {}, {}
     for k, b in configs:
         n = dense_trials if k == "dense" else trials
         nb = -(-n // b)
         keys = [ex.trial_keys(seed, np.arange(i * b, (i + 1) * b)) for i in range(nb)]
         p = ex.broadcast_params(params, b)
+        tab, scn, m_k, kern = table, sc, None, k
+        if "/" in k:
+            keys, p, tab, scn, m_k, kern = [shard(kk) for kk in keys], shard(p), tab_r, sc_r, mesh, "fast"
         t0 = time.perf_counter()
-        compiled = ex.run_batch.lower(table, sc, p, keys[0], cfg, False, k).compile()
+        compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfg, False, kern, m_k).compile()
         compile_s[(k, b)] = time.perf_counter() - t0
 
-        def run(compiled=compiled, keys=keys, p=p):
-            return sum(int(np.sum(np.asarray(compiled(table, sc, p, kk).l))) for kk in keys)
+        def run(compiled=compiled, keys=keys, p=p, tab=tab, scn=scn):
+            return sum(int(np.sum(np.asarray(compiled(tab, scn, p, kk).l))) for kk in keys)
 
         touches[(k, b)] = run()            # warm up; touches are the same every run
         calls[(k, b)] = run
