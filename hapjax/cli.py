@@ -33,6 +33,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def use_every_core() -> int | None:
+    """One XLA host device per CPU core, so that sweeps shard their chunks over all of them.
+
+    Sets `--xla_force_host_platform_device_count` in XLA_FLAGS before JAX starts (JAX's own way
+    to get several CPU devices; results are byte-identical for any device count). Nothing is
+    changed when XLA_FLAGS already sets it, when HAPJAX_CPU_DEVICES=1, or once JAX is imported.
+    HAPJAX_CPU_DEVICES=N asks for N devices. Returns the count set, or None.
+    """
+    import os
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    want = os.environ.get("HAPJAX_CPU_DEVICES")
+    if "xla_force_host_platform_device_count" in flags or "jax" in sys.modules:
+        return None
+    try:
+        n = int(want) if want else (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                                    else os.cpu_count() or 1)
+    except ValueError:
+        raise HapjaxError(f"HAPJAX_CPU_DEVICES={want!r} is not an integer") from None
+    if n <= 1:
+        return None
+    os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    return n
+
+
 def enable_compilation_cache() -> str | None:
     """Keep compiled kernels on disk between runs (JAX's persistent compilation cache).
 
@@ -59,6 +84,11 @@ def enable_compilation_cache() -> str | None:
 
 
 def main(argv=None) -> int:
+    try:
+        use_every_core()
+    except HapjaxError as e:
+        sys.stderr.write(f"hapjax: error: {e}\n")
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -459,3 +459,28 @@ def _check_maps(spec, vals, scen):
         m = np.asarray(m)
         assert np.all(np.isfinite(m)) and m.min() >= 0 and m.max() <= 1, name
     assert np.all(np.isfinite(np.asarray(maps[4])))
+
+
+def test_cli_asks_for_one_cpu_device_per_core(monkeypatch):
+    """`hapjax` sets XLA's host device count before JAX starts (here JAX is imported: hide it),
+    never over an explicit XLA_FLAGS setting, and HAPJAX_CPU_DEVICES overrides the core count."""
+    import sys
+
+    from hapjax import cli
+    from hapjax.errors import HapjaxError
+
+    monkeypatch.delitem(sys.modules, "jax")
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_enable_fast_math=false")
+    monkeypatch.setenv("HAPJAX_CPU_DEVICES", "3")
+    assert cli.use_every_core() == 3
+    assert os.environ["XLA_FLAGS"] == "--xla_cpu_enable_fast_math=false --xla_force_host_platform_device_count=3"
+    assert cli.use_every_core() is None                 # already set: left alone
+    monkeypatch.setenv("XLA_FLAGS", "")
+    monkeypatch.setenv("HAPJAX_CPU_DEVICES", "1")
+    assert cli.use_every_core() is None and os.environ["XLA_FLAGS"] == ""
+    monkeypatch.setenv("HAPJAX_CPU_DEVICES", "two")
+    with pytest.raises(HapjaxError, match="HAPJAX_CPU_DEVICES"):
+        cli.use_every_core()
+    monkeypatch.setitem(sys.modules, "jax", object())
+    monkeypatch.setenv("HAPJAX_CPU_DEVICES", "3")
+    assert cli.use_every_core() is None                 # too late once JAX is imported
