@@ -226,10 +226,13 @@ def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None
     """
     n_blocks = -(-horizon // BLOCK)
     if trace:
-        j0 = jnp.int32(0)
-        x0 = j0 if block_inputs is None else (
-            j0, jax.tree_util.tree_map(lambda q: q[0], block_inputs(jnp.arange(BLOCK))))
-        _, y0 = jax.eval_shape(step, init, x0)
+        def first_step():
+            j0 = jnp.int32(0)
+            x0 = j0 if block_inputs is None else (
+                j0, jax.tree_util.tree_map(lambda q: q[0], block_inputs(jnp.arange(BLOCK))))
+            return step(init, x0)[1]
+
+        y0 = jax.eval_shape(first_step)
         bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n_blocks * BLOCK,) + a.shape, a.dtype), y0)
     else:
         bufs = None
@@ -536,8 +539,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)     # (B,)
     S_b1 = jnp.all(params.beta_S_b == 1.0)
 
-    def log_S(fn, x, p):
-        """fn(x, a, b, log_density) with P(S|O,T)'s (K, 1) parameters, `log_beta_b1` when b = 1."""
+    def log_S(x, p, fn=lambda x, a, b, log_density: log_density(x, a, b)):
+        """fn(x, a, b, log_density) — by default log P(S|O,T) of x — with P(S|O,T)'s (K, 1)
+        parameters; log_density is `log_beta_b1` when b = 1 for the whole batch."""
         a_, b_ = p.beta_S_a[:, None], p.beta_S_b[:, None]
         return jax.lax.cond(S_b1, lambda x: fn(x, a_, b_, tar.log_beta_b1),
                             lambda x: fn(x, a_, b_, tar.log_beta), x)
@@ -583,16 +587,16 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         else:
             fill = fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
             S_hat = tiles_of(tar.saliency(fill.reshape(shape)), jnp.max)
-        t0 = (xyz // jnp.asarray(tsh)) * jnp.asarray(tsh)
-        blk = jax.lax.dynamic_slice(LUp.reshape(Psh), t0 + pwa, tsh)
-        ti = t0 // jnp.asarray(tsh)
+        ti = xyz // jnp.asarray(tsh)                  # v's tile
+        blk = jax.lax.dynamic_slice(LUp.reshape(Psh), ti * jnp.asarray(tsh) + pwa, tsh)
         LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
         return loglik, LUp, LU_t, fill, own, tfirst, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
 
     def make_window(L):
         rr, d2_out, Wb, st, n_out = L["rr"], L["d2_out"], L["Wb"], L["st"], L["n_out"]
         sd = len(Wb)
-        ext = [w - (q + 1) for w, q in zip(pw, rr)]      # LUp's padding beyond this block's halo
+        # LUp's padding beyond this block's halo (none along a dropped z axis)
+        ext = [0 if (two_d and i == 2) else w - (q + 1) for i, (w, q) in enumerate(zip(pw, rr))]
         lsz = (Wb[0] - 2,) + Wb[1:] + ((1,) if two_d else ())
         lo_ = sum(st) - st[0]
 
@@ -609,12 +613,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             F = _materialize(jnp.take_along_axis(fill.reshape(K, V), gi.reshape(K, -1), axis=1), v[0] >= 0)
             # log P(U|O) of the block's interior rows (every column: the flat positions line up)
             start = [xyz[:, i] + (1 if i == 0 else 0) + ext[i] for i in range(3)]
-            if two_d:
-                start[2] = xyz[:, 2]
             LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(Psh), s0, lsz))(LUp, *start)
             LUw = LUb.reshape(K, -1)[:, lo_: lo_ + n_out]
-            LS = log_S(lambda x, a_, b_, f: f(x, a_, b_), tar.saliency_of_flat(F, st), p)
-            score = LIw + LUw + LS
+            score = LIw + LUw + log_S(tar.saliency_of_flat(F, st), p)
             best = jnp.max(score, axis=1, keepdims=True)
             tied = score == best
             nxt = jnp.min(jnp.where(tied, v[:, None] + L["voff"], V), axis=1).astype(jnp.int32)
@@ -693,7 +694,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
         loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
             params, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
-        R_hat = LU_t.reshape(B, -1) + log_S(log_beta_sup, S_hat, params)
+        R_hat = LU_t.reshape(B, -1) + log_S(S_hat, params, log_beta_sup)
         nxt, proved = windows[0](params, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
         passed = []

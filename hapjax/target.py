@@ -74,19 +74,28 @@ def omega(log_post, a, b):
     return jnp.round(((1.0 - (pb - pa)) * 0.5) * OMEGA_GRID) / OMEGA_GRID
 
 
-def _sobel_axis(padded, axis, n_spatial=3):
-    """Sobel response along spatial `axis` of an array edge-padded by 1 on its first `n_spatial`
-    axes (trailing axes, e.g. a batch, are carried along)."""
-    out = padded
-    for ax in range(n_spatial):
-        n = out.shape[ax]
-        lo = jax.lax.slice_in_dim(out, 0, n - 2, axis=ax)
-        mid = jax.lax.slice_in_dim(out, 1, n - 1, axis=ax)
-        hi = jax.lax.slice_in_dim(out, 2, n, axis=ax)
-        # additions only (mid + mid, not 2·mid): no multiply-add the compiler could contract
-        # into an FMA in one fusion and not in another, so every kernel gets the same bits
-        out = hi - lo if ax == axis else (lo + (mid + mid)) + hi
-    return out
+def _sobel_max(x, n_spatial, taps):
+    """max_i |s_i| / 16 (eq:ssDetermination) from three-tap passes over `n_spatial` axes.
+
+    `taps(out, ax)` cuts (lo, mid, hi), the three shifted views of `out` along spatial axis ax —
+    slices of that axis (`saliency_of_padded`) or strided shifts of a flat one (`saliency_of_flat`):
+    the same sums in the same order either way. Axis i takes the derivative hi − lo, the others
+    the smoothing (lo + 2·mid) + hi; a one-voxel-thick grid given without its z axis
+    (n_spatial = 2) has s_z = 0 and the replicate-padded z smoothing (q + (q + q)) + q, the same
+    operations in the same order as the 3-D path (bitwise equal).
+    """
+    best = None
+    for axis in range(n_spatial):
+        out = x
+        for ax in range(n_spatial):
+            lo, mid, hi = taps(out, ax)
+            # additions only (mid + mid, not 2·mid): no multiply-add the compiler could contract
+            # into an FMA in one fusion and not in another, so every kernel gets the same bits
+            out = hi - lo if ax == axis else (lo + (mid + mid)) + hi
+        if n_spatial == 2:
+            out = (out + (out + out)) + out
+        best = jnp.abs(out) if best is None else jnp.maximum(best, jnp.abs(out))
+    return best / 16.0
 
 
 def _edge_pad(x, n_spatial):
@@ -124,14 +133,11 @@ def saliency_of_padded(padded, n_spatial=3):
         padding s_z = 0 and the z smoothing is (p + (p + p)) + p, the same operations in the same
         order as the 3-D path (bitwise equal), on a layout whose minor axis is Y (or the batch).
     """
-    if n_spatial == 2:
-        s = []
-        for ax in range(2):
-            q = _sobel_axis(padded, ax, 2)
-            s.append(jnp.abs((q + (q + q)) + q))
-        return jnp.maximum(s[0], s[1]) / 16.0
-    s = [jnp.abs(_sobel_axis(padded, ax)) for ax in range(3)]
-    return jnp.maximum(jnp.maximum(s[0], s[1]), s[2]) / 16.0
+    def taps(out, ax):
+        n = out.shape[ax]
+        return tuple(jax.lax.slice_in_dim(out, k, n - 2 + k, axis=ax) for k in range(3))
+
+    return _sobel_max(padded, n_spatial, taps)
 
 
 def saliency_of_flat(flat, strides):
@@ -150,20 +156,11 @@ def saliency_of_flat(flat, strides):
       (..., L − 2·Σ strides): entry k is S at the block's voxel k + Σ strides. Entries whose voxel
       lies on the halo are meaningless (the caller masks them).
     """
-    s = []
-    for axis in range(len(strides)):
-        out = flat
-        for ax, st in enumerate(strides):
-            n = out.shape[-1]
-            lo, mid, hi = out[..., : n - 2 * st], out[..., st: n - st], out[..., 2 * st:]
-            out = hi - lo if ax == axis else (lo + (mid + mid)) + hi
-        if len(strides) == 2:
-            out = (out + (out + out)) + out
-        s.append(jnp.abs(out))
-    m = s[0]
-    for q in s[1:]:
-        m = jnp.maximum(m, q)
-    return m / 16.0
+    def taps(out, ax):
+        n, st = out.shape[-1], strides[ax]
+        return out[..., : n - 2 * st], out[..., st: n - st], out[..., 2 * st:]
+
+    return _sobel_max(flat, len(strides), taps)
 
 
 def log_beta(x, a, b):
