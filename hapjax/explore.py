@@ -25,6 +25,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.scipy.special import betaln
 
 from hapjax import perception as per
 from hapjax import target as tar
@@ -81,13 +82,15 @@ def max_sq_distance(shape) -> int:
     return sum((s - 1) ** 2 for s in shape)
 
 
-def log_inhibition(params: ExploreParams, shape, d2):
+def log_inhibition(params: ExploreParams, shape, d2, log_norm=None):
     """log P(I|O) at squared voxel distances d2 from ô, I from eq:inhibition_level_cell_v.
 
-    Every kernel takes log P(I|O) from here (as tables), so all get the same bits.
+    Every kernel takes log P(I|O) from here (as tables), so all get the same bits. `log_norm`:
+    betaln of P(I|O)'s parameters, if the caller has it (`target.log_beta`).
     """
     d = jnp.sqrt(jnp.asarray(d2, jnp.float32)) / tar.d_max(shape)
-    return tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b)
+    return tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b,
+                        log_norm)
 
 
 def log_inhibition_table(params: ExploreParams, shape):
@@ -409,16 +412,18 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def log_beta_sup(s, a, b, log_density=tar.log_beta):
+def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None):
     """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [0, s], s ∈ [0, 1] (for a proof).
 
     (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
     maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at 0
-    and x* take the shape of a and b (one per trial), only the one at s that of s.
+    and x* take the shape of a and b (one per trial), only the one at s that of s. `log_norm`:
+    betaln(a, b), passed on to `log_density`.
     """
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b), -jnp.inf)
-    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b), log_density(s, a, b)), at_xs)
+    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
+    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b, log_norm),
+                                   log_density(s, a, b, log_norm)), at_xs)
 
 
 def window_fits(shape, horizon) -> bool:
@@ -528,23 +533,30 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     # (a flat (V,) layout made XLA re-derive (x, y) from the flat index at every voxel)
     YZ = Y * Z
 
-    def setup(p):
+    # the Beta log-normalisers of P(I|O), P(U|O), P(S|O,T): once per trial, in one call (each
+    # call site of betaln compiles to some twenty small XLA kernels)
+    nI, nU, nS = betaln(jnp.stack([params.beta_I_a, params.beta_U_a, params.beta_S_a]),
+                        jnp.stack([params.beta_I_b, params.beta_U_b, params.beta_S_b]))
+
+    def setup(p, nI):
         """Per-trial tables of log P(I|O): by d², its suffix max (sup beyond each d²), windows'."""
-        LI_d2 = log_inhibition(p, shape, jnp.arange(max_sq_distance(shape) + 1))
-        LI_sup = jax.lax.associative_scan(jnp.maximum, LI_d2, reverse=True)
+        LI_d2 = log_inhibition(p, shape, jnp.arange(max_sq_distance(shape) + 1), nI)
+        LI_sup = jax.lax.cummax(LI_d2, reverse=True)
         wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[L["od2"]]) for L in levels)
         return LI_d2, LI_sup, wins
 
-    LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params)
-    LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)     # (B,)
+    LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params, nI)
+    qS = (params.beta_S_a, params.beta_S_b, nS)                                     # (B,) each
+    LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b, nU)  # (B,)
     S_b1 = jnp.all(params.beta_S_b == 1.0)
 
-    def log_S(x, p, fn=lambda x, a, b, log_density: log_density(x, a, b)):
-        """fn(x, a, b, log_density) — by default log P(S|O,T) of x — with P(S|O,T)'s (K, 1)
-        parameters; log_density is `log_beta_b1` when b = 1 for the whole batch."""
-        a_, b_ = p.beta_S_a[:, None], p.beta_S_b[:, None]
-        return jax.lax.cond(S_b1, lambda x: fn(x, a_, b_, tar.log_beta_b1),
-                            lambda x: fn(x, a_, b_, tar.log_beta), x)
+    def log_S(x, q, fn=lambda x, a, b, log_density, n: log_density(x, a, b, n)):
+        """fn(x, a, b, log_density, log_norm) — by default log P(S|O,T) of x — with P(S|O,T)'s
+        parameters q = (a, b, betaln(a, b)), each (K,); log_density is `log_beta_b1` when b = 1
+        for the whole batch."""
+        a_, b_, n_ = (t[:, None] for t in q)
+        return jax.lax.cond(S_b1, lambda x: fn(x, a_, b_, tar.log_beta_b1, n_),
+                            lambda x: fn(x, a_, b_, tar.log_beta, n_), x)
 
     # tiles drop the axes of one tile (a one-voxel-thick grid's z): XLA:CPU vectorises along
     # the minor axis only
@@ -567,7 +579,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                     jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
         return t
 
-    def update(p, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst):
+    def update(p, nU, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst):
         """Posterior, U, Ω of the touched voxel; the fill; per tile max log P(U|O) and Ŝ."""
         tv = jnp.minimum(tfirst[v], j)            # v's first visit: its log-likelihood slot
         tfirst = tfirst.at[v].set(tv)
@@ -576,7 +588,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         Uv, Ov = tar.uncertainty(lp), tar.omega(lp, a, b)
         loglik = loglik.at[tv].set(row)
         xyz = unflatten(v, shape)
-        LUp = LUp.at[flat_index(xyz + pwa, Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b))
+        LUp = LUp.at[flat_index(xyz + pwa, Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
         if nearest:
             d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
             new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, YZ)) * H + tv
@@ -600,7 +612,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         lsz = (Wb[0] - 2,) + Wb[1:] + ((1,) if two_d else ())
         lo_ = sum(st) - st[0]
 
-        def window(p, v, LIw, LIs, LUp, R_hat, fill):
+        def window(q, v, LIw, LIs, LUp, R_hat, fill):
             """Batch level (K trials): each one's best window voxel, and whether it is proved."""
             K = v.shape[0]
             xyz = unflatten(v, shape)                                               # (K, 3)
@@ -615,7 +627,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             start = [xyz[:, i] + (1 if i == 0 else 0) + ext[i] for i in range(3)]
             LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(Psh), s0, lsz))(LUp, *start)
             LUw = LUb.reshape(K, -1)[:, lo_: lo_ + n_out]
-            score = LIw + LUw + log_S(tar.saliency_of_flat(F, st), p)
+            score = LIw + LUw + log_S(tar.saliency_of_flat(F, st), q)
             best = jnp.max(score, axis=1, keepdims=True)
             tied = score == best
             nxt = jnp.min(jnp.where(tied, v[:, None] + L["voff"], V), axis=1).astype(jnp.int32)
@@ -633,19 +645,19 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             return nxt, proved
         return window
 
-    def full(p, key, j, v, LId2, LUp, fill):
-        """The full argmax (as `trial`), one trial."""
+    def full(q, key, j, v, LId2, LUp, fill):
+        """The full argmax (as `trial`), one trial; q: P(S|O,T)'s (a, b, betaln(a, b))."""
         xyz = unflatten(v, shape)
         d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
         LI = LId2[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
         S = tar.saliency(fill.reshape(shape)).reshape(-1)
         LU = jax.lax.slice(LUp.reshape(Psh), pw, tuple(w + s for w, s in zip(pw, shape))).reshape(-1)
-        score = LI + LU + tar.log_beta(S, p.beta_S_a, p.beta_S_b)
+        score = LI + LU + tar.log_beta(S, *q)
         return _select(score, config, key, j), jnp.bool_(True)
 
     windows = [make_window(L) for L in levels]
     vfull = jax.vmap(full, in_axes=(0, 0, None, 0, 0, 0, 0))
-    vupdate = jax.vmap(update, in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
+    vupdate = jax.vmap(update, in_axes=(0, 0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     # slots of the wider levels: fewer and fewer trials get that far
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -693,18 +705,18 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         ec, ll, l, gamma, n_cov, covered, done, active = touch(
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
         loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
-            params, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
-        R_hat = LU_t.reshape(B, -1) + log_S(S_hat, params, log_beta_sup)
-        nxt, proved = windows[0](params, v, LI_wins[0], LI_sup, LU, R_hat, fill)
+            params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
+        R_hat = LU_t.reshape(B, -1) + log_S(S_hat, qS, log_beta_sup)
+        nxt, proved = windows[0](qS, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
         passed = []
         for i in range(1, len(levels)):
             passed.append(bad)
-            nxt, bad = refine(windows[i], (params, v, LI_wins[i], LI_sup, LU, R_hat, fill), nxt, bad,
+            nxt, bad = refine(windows[i], (qS, v, LI_wins[i], LI_sup, LU, R_hat, fill), nxt, bad,
                               slots[i - 1])
         if not wide_enough:
             passed.append(bad)
-            nxt, bad = refine(lambda *q: vfull(q[0], q[1], j, *q[2:]), (params, keys, v, LI_d2, LU, fill),
+            nxt, bad = refine(lambda *q: vfull(q[0], q[1], j, *q[2:]), (qS, keys, v, LI_d2, LU, fill),
                               nxt, bad, slots[-1])
         n_full = s["n_full"] + (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
         ns = dict(loglik=loglik, LU=LU, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,

@@ -163,10 +163,13 @@ def saliency_of_flat(flat, strides):
     return _sobel_max(flat, len(strides), taps)
 
 
-def log_beta(x, a, b):
+def log_beta(x, a, b, log_norm=None):
     """log of the Beta(a, b) density at x clipped to [EPS, 1 − EPS].
 
     Used for P(I|O) = B(1, 2.5), P(U|O) = B(4, 1), P(S|O,T) = B(3, 1) (paper Sec. V-C).
+    `log_norm` is betaln(a, b) when the caller has it already: a kernel computes it once per
+    trial instead of at every touch (its three lgammas are dozens of small XLA kernels, each
+    compiled apart, at every call site inside a loop). The same bits either way.
     """
     x = jnp.asarray(x, jnp.float32)
     lo = jnp.clip(x, EPS, 1.0 - EPS)
@@ -174,14 +177,14 @@ def log_beta(x, a, b):
     # 0.99999899864, whose complement is 1.0014e-6, not 1e-6. For x ≥ 0.5, 1 − x is exact
     # (Sterbenz), so clip and log it directly; below 0.5 log1p(−x) keeps full precision.
     log1m = jnp.where(x >= 0.5, jnp.log(jnp.clip(1.0 - x, EPS, 0.5)), jnp.log1p(-lo))
-    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - betaln(a, b)
+    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - (betaln(a, b) if log_norm is None else log_norm)
 
 
-def log_beta_b1(x, a, b):
+def log_beta_b1(x, a, b, log_norm=None):
     """`log_beta` where b = 1: the (b − 1)·log(1 − x) term is then exactly 0 and is skipped
     (a third of the logarithms). Bitwise equal to `log_beta` at b = 1; wrong for any other b."""
     lo = jnp.clip(jnp.asarray(x, jnp.float32), EPS, 1.0 - EPS)
-    return (a - 1.0) * jnp.log(lo) - betaln(a, b)
+    return (a - 1.0) * jnp.log(lo) - (betaln(a, b) if log_norm is None else log_norm)
 
 
 def log_target_posterior(I, U, S, params):

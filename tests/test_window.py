@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
+from jax.scipy.special import betaln
 
 from hapjax import explore as ex
 from hapjax.materials import default_table
@@ -197,6 +198,20 @@ def test_log_beta_b1_is_log_beta_at_b_1(x, a):
     xs = jnp.asarray([x, 0.0, 1.0, 0.5, 1e-7], jnp.float32)
     np.testing.assert_array_equal(np.asarray(tar.log_beta_b1(xs, jnp.float32(a), jnp.float32(1.0))),
                                   np.asarray(tar.log_beta(xs, jnp.float32(a), jnp.float32(1.0))))
+
+
+@settings(max_examples=30, deadline=None)
+@given(x=st.floats(0.0, 1.0), a=st.floats(0.3, 6.0), b=st.floats(0.3, 6.0))
+def test_log_beta_with_its_normaliser_passed_in_is_the_same_bits(x, a, b):
+    """The windowed kernel computes betaln once per trial (in one stacked call) and passes it to
+    log_beta / log_beta_b1: the same bits as computing it inside, eager and under jit."""
+    xs = jnp.asarray([x, 0.0, 1.0, 0.5, 1e-7], jnp.float32)
+    a_, b_ = jnp.float32(a), jnp.float32(b)
+    n = betaln(jnp.stack([a_, a_, jnp.float32(2.5)]), jnp.stack([b_, jnp.float32(1.0), b_]))
+    for fn, bb, nn in ((tar.log_beta, b_, n[0]), (tar.log_beta_b1, jnp.float32(1.0), n[1])):
+        np.testing.assert_array_equal(np.asarray(fn(xs, a_, bb, nn)), np.asarray(fn(xs, a_, bb)))
+        np.testing.assert_array_equal(np.asarray(jax.jit(fn)(xs, a_, bb, nn)),
+                                      np.asarray(jax.jit(fn)(xs, a_, bb)))
 
 
 def test_block_normals_are_the_per_touch_draws():
