@@ -19,6 +19,7 @@ from importlib import resources
 import jax
 import numpy as np
 
+from hapjax.devices import batch_mesh, replicate, shard_batch
 from hapjax.errors import HapjaxError
 from hapjax.explore import broadcast_params, run_batch, trial_keys, unflatten
 from hapjax.materials import MaterialTable, default_table
@@ -97,7 +98,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
              params: ExploreParams | None = None, fill: str | None = None, tie: str | None = None,
              noise: float | None = None, max_touches: int | None = None, seed: int = 0,
              setting: int = 0, chunk: int = 256, trace: bool = False, kernel: str = "fast",
-             progress: bool = False, first_trial: int = 0) -> ExploreRun:
+             progress: bool = False, first_trial: int = 0, n_devices: int | None = None) -> ExploreRun:
     """Run `trials` exploration trials of one scenario and one parameter setting.
 
     Args:
@@ -112,6 +113,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       kernel: 'fast' (windowed, proved argmax; default), 'incremental', 'minor' or 'dense'
         (the reference); all give the same trials touch for touch.
       progress: tqdm bar on stderr.
+      n_devices: local devices each chunk is sharded over (default: all; the `hapjax` command
+        makes one XLA CPU device per core). A chunk is padded to a multiple of it; the trials do
+        not depend on it.
 
     Returns:
       ExploreRun with NumPy arrays.
@@ -120,6 +124,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         raise HapjaxError(f"trials={trials!r} must be ≥ 1")
     if chunk < 1:
         raise HapjaxError(f"chunk={chunk!r} must be ≥ 1")
+    n_dev = jax.local_device_count() if n_devices is None else int(n_devices)
+    if not 1 <= n_dev <= jax.local_device_count():
+        raise HapjaxError(f"n_devices={n_devices!r} must be in 1..{jax.local_device_count()} (the local devices)")
     table = table or default_table()
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, table)
     # the name is static pytree data: the kernel never reads it, so blank it for the kernel and
@@ -138,13 +145,18 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=trials, unit="trial", desc=f"explore {sc.name}", leave=False)
+    # every call has one shape (the last chunk padded), a multiple of the device count
+    size = -(-min(chunk, trials) // n_dev) * n_dev
+    mesh = batch_mesh(n_dev) if n_dev > 1 else None
+    tab, scn = (table, sc_kernel) if mesh is None else replicate((table, sc_kernel), mesh)
     for lo in range(0, trials, chunk):
         cid = ids[lo:lo + chunk]
         n = len(cid)
-        # pad the last chunk to the chunk size so every call reuses one compiled shape
-        pad = np.concatenate([cid, np.full(min(chunk, trials) - n, cid[-1])]) if n < min(chunk, trials) else cid
-        keys = trial_keys(seed, pad, setting)
-        res = run_batch(table, sc_kernel, broadcast_params(params, len(pad)), keys, config, trace, kernel)
+        pad = np.concatenate([cid, np.full(size - n, cid[-1])]) if n < size else cid
+        p, keys = broadcast_params(params, len(pad)), trial_keys(seed, pad, setting)
+        if mesh is not None:
+            p, keys = shard_batch((p, keys), mesh)
+        res = run_batch(tab, scn, p, keys, config, trace, kernel, mesh)
         res = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res)
         parts.append(res)
         if bar:

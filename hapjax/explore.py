@@ -661,7 +661,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     # slots of the wider levels: fewer and fewer trials get that far
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
-    slots = [max(2, B // (8 * 4**i)) for i in range(n_more)]
+    slots = [min(B, max(2, B // (8 * 4**i))) for i in range(n_more)]
 
     def block_normals(js):
         """A scan block's draws (BLOCK, B, 2), in one batched call rather than one per touch."""
@@ -675,7 +675,10 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         """
         def body(c):
             nxt, todo, still = c
-            ids = jnp.nonzero(todo, size=K, fill_value=B)[0]
+            # the first K todo trials, in order (B where fewer): one top_k, where jnp.nonzero's
+            # cumulative sum and scatter are some eight XLA kernels in each refine loop
+            rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
+            ids = jnp.where(rank > 0, ids, B)
             sub = jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args)
             got, ok = fn(*sub)
             return (nxt.at[ids].set(got, mode="drop"), todo.at[ids].set(False, mode="drop"),

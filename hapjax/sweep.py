@@ -56,6 +56,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from hapjax.devices import batch_mesh as _mesh, replicate as _replicate, shard_batch as _shard
 from hapjax.errors import HapjaxError
 from hapjax.params import PARAMS, ExploreParams, Param
 
@@ -427,25 +428,6 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
 
 # ============================================================================ compute
 
-def _mesh():
-    import jax
-    from jax.sharding import Mesh
-
-    return Mesh(np.array(jax.local_devices()), ("batch",))
-
-
-def _shard(tree, mesh):
-    import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
-
-    return jax.device_put(tree, NamedSharding(mesh, P("batch")))
-
-
-def _replicate(tree, mesh):
-    import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
-
-    return jax.device_put(tree, NamedSharding(mesh, P()))
 
 
 def _keys2(seed: int, a: np.ndarray, b: np.ndarray):

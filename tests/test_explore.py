@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from hapjax import cli
+from hapjax.errors import HapjaxError
 from hapjax.exploration import simulate
 from hapjax.explore import trial, trial_keys, unflatten
 from hapjax.materials import default_table
@@ -259,6 +260,18 @@ def test_chunk_size_invariance(runs, paper_runs):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
         np.testing.assert_array_equal(getattr(b, f), getattr(paper_runs["II"], f)[:8], err_msg=f)
     np.testing.assert_array_equal(a.trial_ids, np.arange(8))
+
+
+def test_device_count_invariance(table, scenarios, paper_runs):
+    """simulate shards each chunk over the local devices (two here, conftest): one device gives
+    the same trials, touch for touch."""
+    assert jax.local_device_count() == 2
+    one = simulate(scenarios["II"], 8, table=table, fill="nearest", max_touches=100, chunk=8,
+                   trace=True, n_devices=1)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(one, f), getattr(paper_runs["II"], f)[:8], err_msg=f)
+    with pytest.raises(HapjaxError, match="n_devices"):
+        simulate(scenarios["II"], 2, table=table, n_devices=3)
 
 
 @pytest.mark.parametrize("name", NAMES)
