@@ -538,11 +538,18 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     nI, nU, nS = betaln(jnp.stack([params.beta_I_a, params.beta_U_a, params.beta_S_a]),
                         jnp.stack([params.beta_I_b, params.beta_U_b, params.beta_S_b]))
 
+    # log P(I|O) is tabled at the squared distances that occur on the grid (1054 of the 4323
+    # integers 0..max d² on the paper's grid): `at[k]` is the index of the smallest one ≥ k — k's
+    # own where k occurs; otherwise the suffix max from there is the sup over distances ≥ k
+    d2_vals = np.unique(np.add.outer(np.add.outer(np.arange(X) ** 2, np.arange(Y) ** 2), np.arange(Z) ** 2))
+    at = jnp.asarray(np.searchsorted(d2_vals, np.arange(max_sq_distance(shape) + 1)), jnp.int32)
+
     def setup(p, nI):
-        """Per-trial tables of log P(I|O): by d², its suffix max (sup beyond each d²), windows'."""
-        LI_d2 = log_inhibition(p, shape, jnp.arange(max_sq_distance(shape) + 1), nI)
+        """Per-trial tables of log P(I|O): by d² (compact, `at`), its suffix max (sup beyond each
+        d²), the windows' offsets'."""
+        LI_d2 = log_inhibition(p, shape, jnp.asarray(d2_vals), nI)
         LI_sup = jax.lax.cummax(LI_d2, reverse=True)
-        wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[L["od2"]]) for L in levels)
+        wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[at[L["od2"]]]) for L in levels)
         return LI_d2, LI_sup, wins
 
     LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params, nI)
@@ -638,7 +645,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                 inside = jnp.all((tlo >= c - rra) & (thi <= c + rra), axis=-1)
                 gap = jnp.maximum(jnp.maximum(tlo - c, c - thi), 0)
                 d2t = jnp.maximum(jnp.sum(gap * gap, axis=-1), d2_out)
-                bound = jnp.max(jnp.where(inside, -jnp.inf, jnp.take_along_axis(LIs, d2t, axis=1) + R_hat), axis=1)
+                bound = jnp.max(jnp.where(inside, -jnp.inf, jnp.take_along_axis(LIs, at[d2t], axis=1) + R_hat), axis=1)
                 proved = best[:, 0] > bound + PROOF_MARGIN
             if config.tie == "random":
                 proved = proved & (jnp.sum(tied, axis=1) == 1)
@@ -649,7 +656,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         """The full argmax (as `trial`), one trial; q: P(S|O,T)'s (a, b, betaln(a, b))."""
         xyz = unflatten(v, shape)
         d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
-        LI = LId2[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
+        LI = LId2[at[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]]
         S = tar.saliency(fill.reshape(shape)).reshape(-1)
         LU = jax.lax.slice(LUp.reshape(Psh), pw, tuple(w + s for w, s in zip(pw, shape))).reshape(-1)
         score = LI + LU + tar.log_beta(S, *q)
