@@ -28,6 +28,7 @@ import numpy as np
 from jax.scipy.special import betaln
 
 from hapjax import perception as per
+from hapjax.confusion import fold_in_data, trial_normals
 from hapjax import target as tar
 from hapjax.errors import HapjaxError
 from hapjax.materials import MaterialTable
@@ -99,8 +100,13 @@ def log_inhibition_table(params: ExploreParams, shape):
 
 
 def touch_normals(key, j):
-    """The two standard normal draws of touch j of the trial with `key` (`perception.sense`'s)."""
-    return jax.random.normal(jax.random.fold_in(key, j), (2,), jnp.float32)
+    """The two standard normal draws of touch j of the trial with `key` (`perception.sense`'s):
+    ``jax.random.normal(jax.random.fold_in(key, j), (2,))`` bit for bit (tested), by hapjax's
+    unrolled threefry (`confusion.fold_in_data`, `confusion.trial_normals`). JAX lowers threefry
+    on CPU to a rolled while loop: two of them per touch were 32 of the fast kernel's XLA
+    kernels, each compiled apart, and ran slower than the fused unrolled hash."""
+    kd = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else key
+    return trial_normals(fold_in_data(kd, j)[None], 1)[0, :, 0]
 
 
 def _touch_common(table, scenario, params, key, j, v, l, gamma, done, n_cov, covered, z=None):

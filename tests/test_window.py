@@ -214,6 +214,18 @@ def test_log_beta_with_its_normaliser_passed_in_is_the_same_bits(x, a, b):
                                       np.asarray(jax.jit(fn)(xs, a_, bb)))
 
 
+def test_touch_normals_are_jax_random_normal_of_the_folded_key():
+    """touch_normals uses hapjax's unrolled threefry: bit for bit jax.random's stream, so a trial
+    is the same as drawn with jax.random.normal(fold_in(key, j), (2,)) (which it used to call)."""
+    keys = ex.trial_keys(7, np.arange(32), 3)
+    js = jnp.asarray([0, 1, 2, 7, 99, 103, 12345, 2**31 - 1, 2**32 - 1], jnp.uint32)
+    draw = lambda f: jax.vmap(lambda j: jax.vmap(lambda k: f(k, j))(keys))(js)  # noqa: E731
+    want = draw(lambda k, j: jax.random.normal(jax.random.fold_in(k, j), (2,), jnp.float32))
+    np.testing.assert_array_equal(np.asarray(jax.jit(lambda: draw(ex.touch_normals))()), np.asarray(want))
+    np.testing.assert_array_equal(np.asarray(ex.touch_normals(jax.random.key_data(keys[3]), 7)),
+                                  np.asarray(want[3, 3]))   # js[3] = 7, raw key data
+
+
 def test_block_normals_are_the_per_touch_draws():
     """The windowed kernel draws a scan block's normals at once; they are touch_normals(key, j)."""
     keys = ex.trial_keys(4, np.arange(3))
