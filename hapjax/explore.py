@@ -584,10 +584,16 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         return red(m.reshape([dims[k] for k in keep]), axis=inner)
 
     def with_neighbours(t, red):
-        """Each tile's reduction together with its neighbour tiles' (edge-clamped)."""
+        """Each tile's reduction (max or min) together with its neighbour tiles' (those inside).
+
+        Padded with red's identity (∓∞) rather than by edge replication: the same values (a
+        tile is its own neighbour), but XLA:CPU emits an edge pad as concatenated slices in
+        scalar code (0.86 µs a trial-touch for 36 tiles) and a constant pad as one bounds check.
+        """
+        ident = -jnp.inf if red is jnp.maximum else jnp.inf
         for ax in range(t.ndim):
             n = t.shape[ax]
-            q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(t.ndim)], mode="edge")
+            q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(t.ndim)], constant_values=ident)
             t = red(red(jax.lax.slice_in_dim(q, 0, n, axis=ax), jax.lax.slice_in_dim(q, 1, n + 1, axis=ax)),
                     jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
         return t
