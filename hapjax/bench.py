@@ -13,7 +13,8 @@ classifier, `confusion.classify_batch` on pre-built keys, and the whole study dr
 `confusion.confusion_counts` (keys, classify, count on device), at each chunk size.
 
 Every configuration is compiled first (compile time measured apart, with `jit(...).lower().compile()`;
-for perception the first call, compile plus one run),
+for perception the first call, compile plus one run; cold compiles: JAX's persistent compilation
+cache, which the `hapjax` command turns on, is off while `explore` and `perception` run),
 then timed `repeats` times, the repeats interleaved across configurations so that a noisy
 machine slows all of them alike; medians are reported, with ratios from the same run. Peak
 memory is the process's resident high-water mark after each configuration (configurations run
@@ -78,6 +79,26 @@ def _interleaved(fns: dict, repeats: int, progress=None) -> dict:
     return times
 
 
+def _cold(fn):
+    """Run `fn` with JAX's persistent compilation cache off (restored after), so its compile times
+    are cold compiles: the `hapjax` command turns the cache on, and a kernel unchanged since an
+    earlier run would otherwise be loaded from disk in a fraction of its compile time."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        import jax
+
+        was = jax.config.jax_enable_compilation_cache
+        jax.config.update("jax_enable_compilation_cache", False)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            jax.config.update("jax_enable_compilation_cache", was)
+    return wrapper
+
+
+@_cold
 def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
             batches=(64, 256, 1024), kernels=("fast", "incremental"), dense_trials: int = 8,
             numpy_trials: int = 3, repeats: int = 3, max_touches: int = 100, seed: int = 0,
@@ -187,6 +208,7 @@ def _numpy_classify(mu_E, sig_E, mu_C, sig_C, m, n_samples, noise, rng):
     return np.argmax(ll, axis=-1)
 
 
+@_cold
 def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 262144),
                numpy_trials: int = 100_000, repeats: int = 3, progress=None) -> list[dict]:
     """Classified samples per second: NumPy baseline and `classify_batch` at each chunk size."""
