@@ -128,7 +128,7 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
     params = ExploreParams(max_touches=max_touches)
     import jax
 
-    n_dev = jax.device_count()
+    n_dev = jax.local_device_count()
     configs = [(k, b) for b in sorted(batches) for k in kernels]
     if n_dev > 1 and "fast" in kernels:   # the fast kernel under shard_map over every device
         configs += [(f"fast/{n_dev}dev", b) for b in sorted(batches) if b % n_dev == 0]
@@ -136,11 +136,10 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         configs.append(("dense", dense_trials))
     mesh = None
     if n_dev > 1:
-        from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+        from hapjax.devices import batch_mesh, replicate, shard_batch
 
-        mesh = Mesh(np.array(jax.devices()), ("batch",))
-        shard = lambda t: jax.device_put(t, NamedSharding(mesh, P("batch")))   # noqa: E731
-        tab_r, sc_r = jax.device_put((table, sc), NamedSharding(mesh, P()))
+        mesh = batch_mesh()
+        tab_r, sc_r = replicate((table, sc), mesh)
     calls, touches, compile_s, rss = {}, {}, {}, {}
     for k, b in configs:
         n = dense_trials if k == "dense" else trials
@@ -149,7 +148,7 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         p = ex.broadcast_params(params, b)
         tab, scn, m_k, kern = table, sc, None, k
         if "/" in k:
-            keys, p, tab, scn, m_k, kern = [shard(kk) for kk in keys], shard(p), tab_r, sc_r, mesh, "fast"
+            keys, p, tab, scn, m_k, kern = shard_batch(keys, mesh), shard_batch(p, mesh), tab_r, sc_r, mesh, "fast"
         t0 = time.perf_counter()
         compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfg, False, kern, m_k).compile()
         compile_s[(k, b)] = time.perf_counter() - t0

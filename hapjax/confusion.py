@@ -136,7 +136,8 @@ def _is_threefry(keys: jax.Array) -> bool:
     return keys.dtype == jnp.uint32 and keys.ndim == 2 and keys.shape[-1] == 2
 
 
-def _key_data(keys: jax.Array) -> jax.Array:
+def raw_key_data(keys: jax.Array) -> jax.Array:
+    """The (..., 2) uint32 words of threefry keys, typed (`jax.random.key`) or raw already."""
     if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
         return jax.random.key_data(keys)
     return keys
@@ -251,7 +252,7 @@ def classify_batch(table: MaterialTable, materials: jax.Array, noise: jax.Array,
       (B, n_samples) int32: column k-1 is the decision after k samples.
     """
     if _is_threefry(keys):
-        z = _normal_kernel(_bits_kernel(_key_data(keys), n_samples))
+        z = _normal_kernel(_bits_kernel(raw_key_data(keys), n_samples))
     else:  # another PRNG implementation: the generic (slow) path, same definition of the stream
         z = _generic_normals(keys, n_samples)
     return _decide_kernel(table, materials, noise, z)

@@ -28,7 +28,7 @@ import numpy as np
 from jax.scipy.special import betaln
 
 from hapjax import perception as per
-from hapjax.confusion import fold_in_data, trial_normals
+from hapjax.confusion import fold_in_data, raw_key_data, trial_normals
 from hapjax import target as tar
 from hapjax.errors import HapjaxError
 from hapjax.materials import MaterialTable
@@ -105,8 +105,7 @@ def touch_normals(key, j):
     unrolled threefry (`confusion.fold_in_data`, `confusion.trial_normals`). JAX lowers threefry
     on CPU to a rolled while loop: two of them per touch were 32 of the fast kernel's XLA
     kernels, each compiled apart, and ran slower than the fused unrolled hash."""
-    kd = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else key
-    return trial_normals(fold_in_data(kd, j)[None], 1)[0, :, 0]
+    return trial_normals(fold_in_data(raw_key_data(key), j)[None], 1)[0, :, 0]
 
 
 def _touch_common(table, scenario, params, key, j, v, l, gamma, done, n_cov, covered, z=None):
@@ -469,7 +468,7 @@ def _window_level(r, shape):
     if two_d:
         off = np.concatenate([off, np.zeros((n_out, 1), int)], -1)
     return dict(rr=rr, d2_out=min(outside) if outside else None, Wb=Wb, st=st, n_out=n_out,
-                od2=jnp.asarray(np.where(junk, 0, np.sum(off**2, -1)), jnp.int32),
+                od2=np.where(junk, 0, np.sum(off**2, -1)),
                 junk=jnp.asarray(junk),
                 voff=jnp.asarray((off[:, 0] * Y + off[:, 1]) * Z + off[:, 2], jnp.int32))
 
@@ -548,14 +547,15 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     # integers 0..max d² on the paper's grid): `at[k]` is the index of the smallest one ≥ k — k's
     # own where k occurs; otherwise the suffix max from there is the sup over distances ≥ k
     d2_vals = np.unique(np.add.outer(np.add.outer(np.arange(X) ** 2, np.arange(Y) ** 2), np.arange(Z) ** 2))
-    at = jnp.asarray(np.searchsorted(d2_vals, np.arange(max_sq_distance(shape) + 1)), jnp.int32)
+    at_np = np.searchsorted(d2_vals, np.arange(max_sq_distance(shape) + 1))
+    at = jnp.asarray(at_np, jnp.int32)
 
     def setup(p, nI):
         """Per-trial tables of log P(I|O): by d² (compact, `at`), its suffix max (sup beyond each
         d²), the windows' offsets'."""
         LI_d2 = log_inhibition(p, shape, jnp.asarray(d2_vals), nI)
         LI_sup = jax.lax.cummax(LI_d2, reverse=True)
-        wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[at[L["od2"]]]) for L in levels)
+        wins = tuple(jnp.where(L["junk"], -jnp.inf, LI_d2[at_np[L["od2"]]]) for L in levels)
         return LI_d2, LI_sup, wins
 
     LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params, nI)

@@ -56,7 +56,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hapjax.devices import batch_mesh as _mesh, replicate as _replicate, shard_batch as _shard
+from hapjax.devices import batch_mesh, replicate, shard_batch
 from hapjax.errors import HapjaxError
 from hapjax.params import PARAMS, ExploreParams, Param
 
@@ -463,10 +463,10 @@ class Executor:
 
     def __init__(self, plan: Plan):
         self.plan = plan
-        self.mesh = _mesh()
-        self.table = _replicate(plan.table, self.mesh)
+        self.mesh = batch_mesh()
+        self.table = replicate(plan.table, self.mesh)
         # `Scenario.name` is static pytree data: blank it so same-shape scenarios share a compile
-        self.scenarios = [_replicate(dataclasses.replace(s, name=""), self.mesh)
+        self.scenarios = [replicate(dataclasses.replace(s, name=""), self.mesh)
                           for s in plan.scenarios]
 
     def items(self, i: int):
@@ -493,7 +493,7 @@ class Executor:
         sc, fill, tie = p.groups[g].key
         params = ExploreParams(**{f: jnp.asarray(p.values[f][sid]) for f in EXPLORE_FIELDS})
         keys = _keys2(p.spec.seed, sid, t)
-        params, keys = _shard((params, keys), self.mesh)
+        params, keys = shard_batch((params, keys), self.mesh)
         res = explore.run_batch(self.table, self.scenarios[sc], params, keys,
                                 config=ExploreConfig(fill=fill, tie=tie, horizon=p.horizon),
                                 mesh=self.mesh)
@@ -512,7 +512,7 @@ class Executor:
         noise = jnp.asarray(p.values["noise"][sid])
         mats = jnp.asarray(m, jnp.int32)
         keys = _keys3(p.spec.seed, sid, m, t)
-        mats, noise, keys = _shard((mats, noise, keys), self.mesh)
+        mats, noise, keys = shard_batch((mats, noise, keys), self.mesh)
         dec = confusion.classify_batch(self.table, mats, noise, keys, p.n_samples)
         return {"decided": np.asarray(dec, np.int32)[:n]}
 

@@ -177,14 +177,19 @@ def log_beta(x, a, b, log_norm=None):
     # 0.99999899864, whose complement is 1.0014e-6, not 1e-6. For x ≥ 0.5, 1 − x is exact
     # (Sterbenz), so clip and log it directly; below 0.5 log1p(−x) keeps full precision.
     log1m = jnp.where(x >= 0.5, jnp.log(jnp.clip(1.0 - x, EPS, 0.5)), jnp.log1p(-lo))
-    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - (betaln(a, b) if log_norm is None else log_norm)
+    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - _norm(a, b, log_norm)
 
 
 def log_beta_b1(x, a, b, log_norm=None):
     """`log_beta` where b = 1: the (b − 1)·log(1 − x) term is then exactly 0 and is skipped
     (a third of the logarithms). Bitwise equal to `log_beta` at b = 1; wrong for any other b."""
     lo = jnp.clip(jnp.asarray(x, jnp.float32), EPS, 1.0 - EPS)
-    return (a - 1.0) * jnp.log(lo) - (betaln(a, b) if log_norm is None else log_norm)
+    return (a - 1.0) * jnp.log(lo) - _norm(a, b, log_norm)
+
+
+def _norm(a, b, log_norm):
+    """betaln(a, b), unless the caller passed it (`log_beta`'s log_norm)."""
+    return betaln(a, b) if log_norm is None else log_norm
 
 
 def log_target_posterior(I, U, S, params):

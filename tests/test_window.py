@@ -140,10 +140,6 @@ def test_block_saliency_is_the_map_saliency():
         np.testing.assert_array_equal(blk, full)
 
 
-def _run_params(table, sc, params, keys, config, kernel):
-    return ex.run_batch(table, sc, params, keys, config, True, kernel)
-
-
 @pytest.mark.parametrize("fill", ["nearest", "prior"])
 def test_window_on_a_3d_grid(table, fill):
     """A 9×11×5 grid (a 3-D block per window, the z halo, tiles along z): the windowed kernel's
@@ -157,8 +153,8 @@ def test_window_on_a_3d_grid(table, fill):
     cfg = ExploreConfig(fill=fill, horizon=30)
     keys = ex.trial_keys(11, np.arange(B))
     params = ex.broadcast_params(ExploreParams(max_touches=30), B)
-    w = _run_params(table, sc, params, keys, cfg, "fast")
-    _same(w, _run_params(table, sc, params, keys, cfg, "dense"), f"3-D/{fill}")
+    w = _run(table, sc, keys, cfg, "fast", params=params)
+    _same(w, _run(table, sc, keys, cfg, "dense", params=params), f"3-D/{fill}")
     assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
 
 
