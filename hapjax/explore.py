@@ -417,18 +417,23 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None):
+def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None, parts=None):
     """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [0, s], s ∈ [0, 1] (for a proof).
 
     (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
-    maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at 0
-    and x* take the shape of a and b (one per trial), only the one at s that of s. `log_norm`:
-    betaln(a, b), passed on to `log_density`.
+    maximum over an interval is at one of its ends or at x* when x* lies in it. `log_norm`:
+    betaln(a, b), passed on to `log_density`. `parts`: `log_beta_sup_parts(a, b, …)`, the terms
+    that do not depend on s, when the caller has them (a kernel computes them once per trial).
     """
+    xs, at0, atx = log_beta_sup_parts(a, b, log_density, log_norm) if parts is None else parts
+    return jnp.maximum(jnp.maximum(at0, log_density(s, a, b, log_norm)), jnp.where(xs <= s, atx, -jnp.inf))
+
+
+def log_beta_sup_parts(a, b, log_density=tar.log_beta, log_norm=None):
+    """`log_beta_sup`'s terms that take the shape of a and b only: x*, the log-density at 0 and
+    at x* (clipped to [0, 1])."""
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
-    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b, log_norm),
-                                   log_density(s, a, b, log_norm)), at_xs)
+    return xs, log_density(jnp.zeros_like(xs), a, b, log_norm), log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm)
 
 
 def window_fits(shape, horizon) -> bool:
@@ -562,14 +567,17 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     qS = (params.beta_S_a, params.beta_S_b, nS)                                     # (B,) each
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b, nU)  # (B,)
     S_b1 = jnp.all(params.beta_S_b == 1.0)
+    # the bound R̂'s sup of log P(S|O,T) on [0, Ŝ]: its terms free of Ŝ once per trial, and no
+    # b = 1 branch (a tile map is small; each branch of a conditional is compiled)
+    S_sup = tuple(t[:, None] for t in log_beta_sup_parts(*qS[:2], tar.log_beta, qS[2]))
 
-    def log_S(x, q, fn=lambda x, a, b, log_density, n: log_density(x, a, b, n)):
-        """fn(x, a, b, log_density, log_norm) — by default log P(S|O,T) of x — with P(S|O,T)'s
-        parameters q = (a, b, betaln(a, b)), each (K,); log_density is `log_beta_b1` when b = 1
-        for the whole batch."""
+    def log_S(x, q):
+        """log P(S|O,T) of x (K, …) with P(S|O,T)'s parameters q = (a, b, betaln(a, b)), each (K,):
+        by `log_beta_b1` when b = 1 for the whole batch. On a window's map the skipped log(1 − S)
+        term is worth its conditional: without it (here and in R̂) the kernel ran 2.4× slower."""
         a_, b_, n_ = (t[:, None] for t in q)
-        return jax.lax.cond(S_b1, lambda x: fn(x, a_, b_, tar.log_beta_b1, n_),
-                            lambda x: fn(x, a_, b_, tar.log_beta, n_), x)
+        return jax.lax.cond(S_b1, lambda x: tar.log_beta_b1(x, a_, b_, n_),
+                            lambda x: tar.log_beta(x, a_, b_, n_), x)
 
     # tiles drop the axes of one tile (a one-voxel-thick grid's z): XLA:CPU vectorises along
     # the minor axis only
@@ -728,7 +736,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
         loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
             params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
-        R_hat = LU_t.reshape(B, -1) + log_S(S_hat, qS, log_beta_sup)
+        R_hat = LU_t.reshape(B, -1) + log_beta_sup(S_hat, *(q[:, None] for q in qS[:2]), tar.log_beta,
+                                                   qS[2][:, None], S_sup)
         nxt, proved = windows[0](qS, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
         passed = []

@@ -107,6 +107,11 @@ def test_log_beta_sup_bounds_the_clipped_density(a, b, s):
     """log_beta_sup(s) ≥ max of log_beta over x ∈ [0, s] (SciPy, fine grid incl. the ends), and
     is attained: it is no more than the grid's max plus the grid's resolution error."""
     sup = float(ex.log_beta_sup(jnp.float32(s), jnp.float32(a), jnp.float32(b)))
+    # with its s-free terms passed in (as the fast kernel does, once per trial): the same value
+    # to float rounding (eager and jit may differ in the last bit; a proof has PROOF_MARGIN)
+    parts = jax.jit(ex.log_beta_sup_parts)(jnp.float32(a), jnp.float32(b))
+    with_parts = float(jax.jit(ex.log_beta_sup)(jnp.float32(s), jnp.float32(a), jnp.float32(b), parts=parts))
+    assert with_parts == pytest.approx(sup, rel=1e-6, abs=1e-6)
     xs = np.concatenate([np.linspace(0.0, s, 20001), [s]])
     ref = float(np.max(R.log_beta(xs, a, b)))
     assert sup >= ref - 1e-4 * max(1.0, abs(ref))
