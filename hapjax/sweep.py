@@ -287,10 +287,11 @@ class Plan:
     where: np.ndarray              # (S, 2) group index and position in its group
     per_setting: int               # items per setting (confusion: trials × materials)
     chunk: int                     # items per chunk (boundaries)
-    pad: int                       # chunk shape on device (multiple of the local device count)
+    pad: int                       # chunk shape on device (a multiple of n_devices)
     chunks: list                   # per chunk: (group, start, stop) in the group's items
     horizon: int
     n_samples: int                 # confusion: the compiled sample count
+    n_devices: int = 1             # local devices each chunk is sharded over
     config: dict = field(default_factory=dict)
 
     @property
@@ -382,10 +383,12 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
     per = spec.trials * (table.n if spec.study == "confusion" else 1)
     biggest = max(len(g.settings) for g in groups) * per
     c = min(chunk, biggest)
-    if n_devices is None:
-        import jax
+    import jax
 
-        n_devices = jax.local_device_count()
+    n_local = jax.local_device_count()
+    n_devices = n_local if n_devices is None else int(n_devices)
+    if not 1 <= n_devices <= n_local:
+        raise HapjaxError(f"n_devices={n_devices} must be in 1..{n_local} (the local devices)")
     pad = -(-c // n_devices) * n_devices
     chunks = []
     for g, grp in enumerate(groups):
@@ -422,7 +425,7 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
         config["compiled_samples"] = n_samples
     return Plan(spec=spec, table=table, scenarios=scenarios, scenario_names=names,
                 settings=settings, values=values, groups=groups, where=where, per_setting=per,
-                chunk=c, pad=pad, chunks=chunks, horizon=horizon, n_samples=n_samples,
+                chunk=c, pad=pad, chunks=chunks, horizon=horizon, n_samples=n_samples, n_devices=n_devices,
                 config=config)
 
 
@@ -463,7 +466,7 @@ class Executor:
 
     def __init__(self, plan: Plan):
         self.plan = plan
-        self.mesh = batch_mesh()
+        self.mesh = batch_mesh(plan.n_devices)
         self.table = replicate(plan.table, self.mesh)
         # `Scenario.name` is static pytree data: blank it so same-shape scenarios share a compile
         self.scenarios = [replicate(dataclasses.replace(s, name=""), self.mesh)
@@ -766,15 +769,16 @@ def write_outputs(plan: Plan, store, out: Path) -> list[dict]:
 
 # ============================================================================ run
 
-def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overwrite: bool = False):
-    """Plan a sweep and check its output folder, writing nothing.
+def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overwrite: bool = False,
+                  n_devices: int | None = None):
+    """Plan a sweep (`plan_sweep`) and check its output folder, writing nothing.
 
     Returns:
       (plan, store) ready for `execute`.
     """
     from hapjax.runner import ChunkStore, process_info
 
-    plan = plan_sweep(spec, chunk)
+    plan = plan_sweep(spec, chunk, n_devices)
     pi, pc = process_info()
     store = ChunkStore(Path(out), plan.config, n_chunks=len(plan.chunks), chunk_size=plan.chunk,
                        process_index=pi, process_count=pc)
@@ -807,9 +811,10 @@ def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
 
 
 def run_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, quiet: bool = False,
-              overwrite: bool = False) -> Path:
-    """Validate, run (or resume) and write one sweep into folder `out`."""
-    plan, store = prepare_sweep(spec, out, chunk, overwrite)
+              overwrite: bool = False, n_devices: int | None = None) -> Path:
+    """Validate, run (or resume) and write one sweep into folder `out`, each chunk sharded over
+    `n_devices` local devices (default: all; the files do not depend on it)."""
+    plan, store = prepare_sweep(spec, out, chunk, overwrite, n_devices)
     return execute(plan, store, overwrite=overwrite, quiet=quiet)
 
 

@@ -299,6 +299,20 @@ SLOW = ["sweep", "--study", "explore", "--trials", "12", "--set", "fill=prior",
         "--set", "noise=0,0.3", "--set", "max_touches=60", "--quiet"]
 
 
+def test_fewer_devices_than_local(tmp_path):
+    """n_devices below the local count: the chunk is padded for, and sharded over, that many
+    (a plan for 1 device used to be run on a mesh of all of them and fail on an odd chunk);
+    the files are those of the default run."""
+    spec = sweep.make_spec("explore", 5, [("noise", "0,0.6"), ("max_touches", "7,12")],
+                           scenarios=["I", "III"])
+    plan = sweep.plan_sweep(spec, chunk=3, n_devices=1)
+    assert plan.pad == 3 and plan.n_devices == 1
+    one = sweep.run_sweep(spec, tmp_path / "one", chunk=3, quiet=True, n_devices=1)
+    assert_same_files(_small(3, tmp_path / "all"), one)
+    with pytest.raises(HapjaxError, match="n_devices"):
+        sweep.plan_sweep(spec, chunk=3, n_devices=jax.local_device_count() + 1)
+
+
 def _run(argv, devices, **kw):
     return subprocess.run([sys.executable, "-m", "hapjax.cli", *argv], env=_env(devices),
                           capture_output=True, text=True, timeout=300, **kw)
