@@ -417,23 +417,31 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None, parts=None):
+def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None):
     """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [0, s], s ∈ [0, 1] (for a proof).
 
     (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
-    maximum over an interval is at one of its ends or at x* when x* lies in it. `log_norm`:
-    betaln(a, b), passed on to `log_density`. `parts`: `log_beta_sup_parts(a, b, …)`, the terms
-    that do not depend on s, when the caller has them (a kernel computes them once per trial).
+    maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at 0
+    and x* take the shape of a and b (one per trial), only the one at s that of s. `log_norm`:
+    betaln(a, b), passed on to `log_density`.
     """
-    xs, at0, atx = log_beta_sup_parts(a, b, log_density, log_norm) if parts is None else parts
-    return jnp.maximum(jnp.maximum(at0, log_density(s, a, b, log_norm)), jnp.where(xs <= s, atx, -jnp.inf))
-
-
-def log_beta_sup_parts(a, b, log_density=tar.log_beta, log_norm=None):
-    """`log_beta_sup`'s terms that take the shape of a and b only: x*, the log-density at 0 and
-    at x* (clipped to [0, 1])."""
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    return xs, log_density(jnp.zeros_like(xs), a, b, log_norm), log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm)
+    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
+    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b, log_norm),
+                                   log_density(s, a, b, log_norm)), at_xs)
+
+
+#: Bins of the per-trial table of sup log P(S|O,T) on [0, k/S_BINS] that the tile bounds read
+#: (a power of two, so that Ŝ·S_BINS is exact in float32).
+S_BINS = 1024
+
+
+def sup_bin(s, bins=S_BINS):
+    """The table bin k of s ∈ [0, 1]: 0 for s = 0 (a tile whose Ω is constant: there the table
+    is exact), else the smallest grid point k/bins above s (or 1). sup_{[0, s]} is nondecreasing
+    in s, so the table's value at bin k bounds the sup on [0, s]."""
+    k = jnp.minimum(jnp.floor(s * bins).astype(jnp.int32) + 1, bins)
+    return jnp.where(s > 0.0, k, 0)
 
 
 def window_fits(shape, horizon) -> bool:
@@ -492,7 +500,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
       neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
-      tile's max S for `prior`;
+      tile's max S for `prior`; the sup is read from a per-trial table at the grid point
+      k/S_BINS just above Ŝ (`sup_bin`; exact at Ŝ = 0), a bound since the sup grows with Ŝ;
     - the score (eq:equationMain) only in the (2r+1)³ window around ô, batched as one flat block
       per trial: Ω gathered with clamped coordinates (the edge replication), its Sobel, log P(U|O)
       from a copy padded with −∞ outside the grid, log P(I|O) of the window's fixed offsets; the
@@ -567,14 +576,18 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     qS = (params.beta_S_a, params.beta_S_b, nS)                                     # (B,) each
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b, nU)  # (B,)
     S_b1 = jnp.all(params.beta_S_b == 1.0)
-    # the bound R̂'s sup of log P(S|O,T) on [0, Ŝ]: its terms free of Ŝ once per trial, and no
-    # b = 1 branch (a tile map is small; each branch of a conditional is compiled)
-    S_sup = tuple(t[:, None] for t in log_beta_sup_parts(*qS[:2], tar.log_beta, qS[2]))
+    # the bound R̂'s sup of log P(S|O,T) on [0, Ŝ], read from a per-trial table on a grid of Ŝ
+    # (`sup_bin`): per tile a lookup, where three logarithms on a (B, tiles) map ran as scalar
+    # code (0.6 µs a trial-touch)
+    S_sup = log_beta_sup(jnp.arange(S_BINS + 1, dtype=jnp.float32)[None, :] / S_BINS,
+                         qS[0][:, None], qS[1][:, None], log_norm=qS[2][:, None])    # (B, bins + 1)
 
     def log_S(x, q):
         """log P(S|O,T) of x (K, …) with P(S|O,T)'s parameters q = (a, b, betaln(a, b)), each (K,):
-        by `log_beta_b1` when b = 1 for the whole batch. On a window's map the skipped log(1 − S)
-        term is worth its conditional: without it (here and in R̂) the kernel ran 2.4× slower."""
+        by `log_beta_b1` when b = 1 for the whole batch. The conditional also keeps the window's
+        Sobel and log-density in kernels of their own: with b = 1 fixed statically (no
+        conditional) the kernel ran 1.6× slower (78 k vs 126 k touches/s, paired), with
+        `log_beta` and no conditional 2.4× slower."""
         a_, b_, n_ = (t[:, None] for t in q)
         return jax.lax.cond(S_b1, lambda x: tar.log_beta_b1(x, a_, b_, n_),
                             lambda x: tar.log_beta(x, a_, b_, n_), x)
@@ -736,8 +749,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
         loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
             params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
-        R_hat = LU_t.reshape(B, -1) + log_beta_sup(S_hat, *(q[:, None] for q in qS[:2]), tar.log_beta,
-                                                   qS[2][:, None], S_sup)
+        R_hat = LU_t.reshape(B, -1) + jnp.take_along_axis(S_sup, sup_bin(S_hat), axis=1)
         nxt, proved = windows[0](qS, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
         passed = []

@@ -107,11 +107,6 @@ def test_log_beta_sup_bounds_the_clipped_density(a, b, s):
     """log_beta_sup(s) ≥ max of log_beta over x ∈ [0, s] (SciPy, fine grid incl. the ends), and
     is attained: it is no more than the grid's max plus the grid's resolution error."""
     sup = float(ex.log_beta_sup(jnp.float32(s), jnp.float32(a), jnp.float32(b)))
-    # with its s-free terms passed in (as the fast kernel does, once per trial): the same value
-    # to float rounding (eager and jit may differ in the last bit; a proof has PROOF_MARGIN)
-    parts = jax.jit(ex.log_beta_sup_parts)(jnp.float32(a), jnp.float32(b))
-    with_parts = float(jax.jit(ex.log_beta_sup)(jnp.float32(s), jnp.float32(a), jnp.float32(b), parts=parts))
-    assert with_parts == pytest.approx(sup, rel=1e-6, abs=1e-6)
     xs = np.concatenate([np.linspace(0.0, s, 20001), [s]])
     ref = float(np.max(R.log_beta(xs, a, b)))
     assert sup >= ref - 1e-4 * max(1.0, abs(ref))
@@ -246,3 +241,18 @@ def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
     for shape in [(9, 11, 5), (30, 60, 1), (31, 7, 3)]:
         t = jax.vmap(lambda q: ex.log_inhibition_table(q, shape))(ex.broadcast_params(ExploreParams(), 3))
         assert np.all(np.isfinite(np.asarray(t))), shape
+
+
+@settings(max_examples=60, deadline=None)
+@given(s=st.floats(0.0, 1.0), a=st.floats(0.2, 6.0), b=st.floats(0.2, 6.0))
+def test_sup_table_bounds_the_sup(s, a, b):
+    """The fast kernel's tile bound reads sup log P(S|O,T) on [0, Ŝ] from a table at bin
+    `sup_bin(Ŝ)`: that grid point is ≥ Ŝ (0 only for Ŝ = 0), so the value bounds the exact sup
+    (to float rounding near x*, which the proof's PROOF_MARGIN covers)."""
+    s32 = jnp.float32(s)
+    k = int(ex.sup_bin(s32))
+    assert 0 <= k <= ex.S_BINS and k / ex.S_BINS >= float(s32) and (k == 0) == (float(s32) == 0.0)
+    grid = jnp.arange(ex.S_BINS + 1, dtype=jnp.float32) / ex.S_BINS
+    table = ex.log_beta_sup(grid, jnp.float32(a), jnp.float32(b))
+    sup = float(ex.log_beta_sup(s32, jnp.float32(a), jnp.float32(b)))
+    assert float(table[k]) >= sup - 1e-5 * max(1.0, abs(sup))
