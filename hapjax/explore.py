@@ -222,12 +222,12 @@ def trial(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: 
 BLOCK = 8
 
 
-def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None):
+def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None, block_start=None):
     """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done.
 
     `step(state, j)` gets the touch index j, or `(j, x_j)` with `block_inputs`: a function of a
     block's touch indices (BLOCK,) returning per-touch inputs with a leading (BLOCK,) axis,
-    computed once per block.
+    computed once per block. `block_start(state)`, if given, updates the state before each block.
 
     Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon` (and the
     final state with `return_state`).
@@ -248,6 +248,8 @@ def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None
     def body(carry):
         s, b, bufs = carry
         js = b * BLOCK + jnp.arange(BLOCK)
+        if block_start is not None:
+            s = block_start(s)
         s, ys = jax.lax.scan(step, s, js if block_inputs is None else (js, block_inputs(js)))
         if trace:
             bufs = jax.tree_util.tree_map(
@@ -444,6 +446,32 @@ def sup_bin(s, bins=S_BINS):
     return jnp.where(s > 0.0, k, 0)
 
 
+def tile_boxes(shape):
+    """The windowed kernel's tiles (`_tile_shape`): lowest and highest voxel of each, (n_tiles, 3)
+    int32 in C order of the tile grid, and the tile grid's shape per axis."""
+    tsh = _tile_shape(shape)
+    T = tuple(s // t for s, t in zip(shape, tsh))
+    tlo = jnp.stack(jnp.meshgrid(*(jnp.arange(n, dtype=jnp.int32) * t for n, t in zip(T, tsh)),
+                                 indexing="ij"), -1).reshape(-1, 3)
+    return tlo, tlo + jnp.asarray(tsh, jnp.int32) - 1, T
+
+
+def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
+    """The `nearest` fill's per-tile bounds on max and min Ω after voxel xyz (first visited at
+    touch tv, Ω now Ov) claimed its cells; tmax, tmin, tkey: (n_tiles,) or a tile grid.
+
+    A cell c changes only if its new key d²(c, xyz)·H + tv is not above its owner's (`own`);
+    every key in a tile is at most `tkey`, the tile's max key when the bounds were last exact
+    (keys only fall). So a tile whose nearest cell's key exceeds tkey is untouched, and the others
+    widen by Ov. `first`: the trial's first touch, which claims every cell (exact bounds).
+    """
+    gap = jnp.maximum(jnp.maximum(tlo - xyz, xyz - thi), 0)
+    maybe = (jnp.sum(gap * gap, axis=-1) * H + tv <= tkey.reshape(-1)).reshape(tmax.shape)
+    tmax = jnp.where(first, Ov, jnp.where(maybe, jnp.maximum(tmax, Ov), tmax))
+    tmin = jnp.where(first, Ov, jnp.where(maybe, jnp.minimum(tmin, Ov), tmin))
+    return tmax, tmin
+
+
 def window_fits(shape, horizon) -> bool:
     """The windowed kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
     return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
@@ -500,7 +528,10 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
       neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
-      tile's max S for `prior`; the sup is read from a per-trial table at the grid point
+      tile's max S for `prior`. Under `nearest` the tiles' max and min of Ω are bounds: exact at
+      the start of each scan block (`block_start`, with each tile's max ownership key), then
+      widened by the touched voxel's Ω in every tile where it may have claimed a cell (its
+      nearest cell's key not above the tile's max key; the first touch claims all). The sup is read from a per-trial table at the grid point
       k/S_BINS just above Ŝ (`sup_bin`; exact at Ŝ = 0), a bound since the sup grows with Ŝ;
     - the score (eq:equationMain) only in the (2r+1)³ window around ô, batched as one flat block
       per trial: Ω gathered with clamped coordinates (the edge replication), its Sobel, log P(U|O)
@@ -529,10 +560,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     nearest = config.fill == "nearest"
     two_d = Z == 1
     tsh = _tile_shape(shape)
-    T = tuple(s // t for s, t in zip(shape, tsh))
-    tlo = jnp.stack(jnp.meshgrid(*(jnp.arange(n, dtype=jnp.int32) * t for n, t in zip(T, tsh)),
-                                 indexing="ij"), -1).reshape(-1, 3)                # tile boxes
-    thi = tlo + jnp.asarray(tsh, jnp.int32) - 1
+    tlo, thi, T = tile_boxes(shape)
     big = jnp.iinfo(jnp.int32).max
     ax_c = [jnp.arange(s, dtype=jnp.int32) for s in shape]                          # coordinates
 
@@ -619,7 +647,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                     jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
         return t
 
-    def update(p, nU, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst):
+    def update(p, nU, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst, tmax, tmin, tkey):
         """Posterior, U, Ω of the touched voxel; the fill; per tile max log P(U|O) and Ŝ."""
         tv = jnp.minimum(tfirst[v], j)            # v's first visit: its log-likelihood slot
         tfirst = tfirst.at[v].set(tv)
@@ -634,15 +662,17 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, YZ)) * H + tv
             own = jnp.minimum(own, new)               # d²·H + first visit: the smallest owns
             fill = jnp.where(own == new, Ov, fill)    # claimed: nearer, or v's own cell
-            S_hat = (with_neighbours(tiles_of(fill, jnp.max), jnp.maximum)
-                     - with_neighbours(tiles_of(fill, jnp.min), jnp.minimum))
+            # tile bounds, exact at the block's start, widened here: two reductions of the grid
+            # per touch were 1.3 µs a trial-touch; once per block they are an eighth of that
+            tmax, tmin = widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, j == 0)
+            S_hat = with_neighbours(tmax, jnp.maximum) - with_neighbours(tmin, jnp.minimum)
         else:
             fill = fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
             S_hat = tiles_of(tar.saliency(fill.reshape(shape)), jnp.max)
         ti = xyz // jnp.asarray(tsh)                  # v's tile
         blk = jax.lax.dynamic_slice(LUp.reshape(Psh), ti * jnp.asarray(tsh) + pwa, tsh)
         LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
-        return loglik, LUp, LU_t, fill, own, tfirst, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
+        return loglik, LUp, LU_t, fill, own, tfirst, tmax, tmin, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
 
     def make_window(L):
         rr, d2_out, Wb, st, n_out = L["rr"], L["d2_out"], L["Wb"], L["st"], L["n_out"]
@@ -697,7 +727,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
 
     windows = [make_window(L) for L in levels]
     vfull = jax.vmap(full, in_axes=(0, 0, None, 0, 0, 0, 0))
-    vupdate = jax.vmap(update, in_axes=(0, 0, 0, None, 0, 0, 0, 0, 0, 0, 0))
+    vupdate = jax.vmap(update, in_axes=(0, 0, 0, None, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
     touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     # slots of the wider levels: fewer and fewer trials get that far
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -732,6 +762,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         loglik=jnp.zeros((B, -(-H // BLOCK) * BLOCK, N), jnp.float32),     # by first-visit touch
         LU=jnp.where(in_grid[None, :], LU_one[:, None], -jnp.inf).astype(jnp.float32),
         LU_t=jnp.broadcast_to(LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
+        tmax=jnp.full((B,) + Tq, 0.5, jnp.float32), tmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
+        tkey=jnp.full((B,) + Tq, big, jnp.int32),
         fill=jnp.full((B, X, YZ), 0.5, jnp.float32),
         own=jnp.full((B, X, YZ), big, jnp.int32),
         tfirst=jnp.full((B, V), big, jnp.int32),
@@ -747,8 +779,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         v = s["target"]
         ec, ll, l, gamma, n_cov, covered, done, active = touch(
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
-        loglik, LU, LU_t, fill, own, tfirst, S_hat = vupdate(
-            params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"])
+        loglik, LU, LU_t, fill, own, tfirst, tmax, tmin, S_hat = vupdate(
+            params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"],
+            s["tmax"], s["tmin"], s["tkey"])
         R_hat = LU_t.reshape(B, -1) + jnp.take_along_axis(S_sup, sup_bin(S_hat), axis=1)
         nxt, proved = windows[0](qS, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
@@ -763,11 +796,20 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                               nxt, bad, slots[-1])
         n_full = s["n_full"] + (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
         ns = dict(loglik=loglik, LU=LU, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
+                  tmax=tmax, tmin=tmin, tkey=s["tkey"],
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt, n_full=n_full)
         return ns, ((v, ec, active) if trace else None)
 
+    def block_start(s):
+        """Exact per-tile max and min of Ω and max ownership key, at each scan block's start."""
+        if not nearest:
+            return s
+        tm = jax.vmap(lambda f, o: (tiles_of(f, jnp.max), tiles_of(f, jnp.min), tiles_of(o, jnp.max)))
+        tmax, tmin, tkey = tm(s["fill"], s["own"])
+        return dict(s, tmax=tmax, tmin=tmin, tkey=tkey)
+
     (l, gamma, n_cov, ys), s = _run_steps(step, init, config.horizon, trace, return_state=True,
-                                          block_inputs=block_normals)
+                                          block_inputs=block_normals, block_start=block_start)
     if trace:  # (horizon, B, …) → (B, horizon, …)
         ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
     res = _finish(scenario, l, gamma, n_cov, ys, params, trace)

@@ -256,3 +256,45 @@ def test_sup_table_bounds_the_sup(s, a, b):
     table = ex.log_beta_sup(grid, jnp.float32(a), jnp.float32(b))
     sup = float(ex.log_beta_sup(s32, jnp.float32(a), jnp.float32(b)))
     assert float(table[k]) >= sup - 1e-5 * max(1.0, abs(sup))
+
+
+def test_widened_tile_bounds_hold_the_fill():
+    """`widen_tile_bounds` (the fast kernel's per-tile max/min of the `nearest` fill, exact at each
+    block's start and widened per touch) always brackets the exact tile max and min of the fill,
+    computed here in NumPy from a random walk with revisits on a 3-D grid, and is exact at the
+    first touch."""
+    shape, H = (10, 12, 2), 48
+    tsh = ex._tile_shape(shape)
+    T = tuple(s // t for s, t in zip(shape, tsh))
+    tlo, thi, T2 = ex.tile_boxes(shape)
+    assert T2 == T
+
+    def tiles(m, red):
+        return red(m.reshape(T[0], tsh[0], T[1], tsh[1], T[2], tsh[2]), axis=(1, 3, 5)).reshape(-1)
+
+    rng = np.random.default_rng(3)
+    coords = np.stack(np.meshgrid(*(np.arange(s) for s in shape), indexing="ij"), -1)
+    widen = jax.jit(ex.widen_tile_bounds, static_argnames="H")
+    for walk in range(3):
+        v = rng.integers(0, shape)
+        own = np.full(shape, np.iinfo(np.int32).max, np.int64)
+        fill = np.full(shape, 0.5, np.float32)
+        tfirst = {}
+        for j in range(H):
+            if j % ex.BLOCK == 0:          # block start: exact
+                tmax, tmin, tkey = tiles(fill, np.max), tiles(fill, np.min), tiles(own, np.max)
+            if j and rng.random() < 0.3:   # a revisit of an earlier voxel
+                v = np.asarray(list(tfirst)[rng.integers(len(tfirst))])
+            else:
+                v = np.clip(v + rng.integers(-2, 3, 3), 0, np.asarray(shape) - 1)
+            tv = tfirst.setdefault(tuple(int(q) for q in v), j)
+            om = np.float32(rng.random())
+            new = np.sum((coords - v) ** 2, -1) * H + tv
+            claim = new <= own
+            own, fill = np.minimum(own, new), np.where(claim, om, fill)
+            tmax, tmin = (np.asarray(q) for q in widen(
+                jnp.asarray(tmax), jnp.asarray(tmin), jnp.asarray(np.minimum(tkey, 2**31 - 1), jnp.int32),
+                tlo, thi, jnp.asarray(v, jnp.int32), jnp.int32(tv), H, jnp.float32(om), j == 0))
+            assert np.all(tmax >= tiles(fill, np.max)) and np.all(tmin <= tiles(fill, np.min)), (walk, j)
+            if j == 0:
+                assert np.all(tmax == om) and np.all(tmin == om)
