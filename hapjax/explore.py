@@ -731,7 +731,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
     # slots of the wider levels: fewer and fewer trials get that far
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
-    slots = [min(B, max(2, B // (8 * 4**i))) for i in range(n_more)]
+    # (2 % of `nearest` touches and a third of `prior` ones pass the first level on the paper's
+    # scenarios: B/16 slots for `nearest` ran 10 % faster than B/8, which `prior` keeps)
+    slots = [min(B, max(2, B // ((16 if nearest else 8) * 4**i))) for i in range(n_more)]
 
     def block_normals(js):
         """A scan block's draws (BLOCK, B, 2), in one batched call rather than one per touch."""
