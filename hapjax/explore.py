@@ -446,23 +446,27 @@ def sup_bin(s, bins=S_BINS):
     return jnp.where(s > 0.0, k, 0)
 
 
-def tile_boxes(shape):
+def tile_boxes(shape, halo: bool = False):
     """The windowed kernel's tiles (`_tile_shape`): lowest and highest voxel of each, (n_tiles, 3)
-    int32 in C order of the tile grid, and the tile grid's shape per axis."""
-    tsh = _tile_shape(shape)
-    T = tuple(s // t for s, t in zip(shape, tsh))
-    tlo = jnp.stack(jnp.meshgrid(*(jnp.arange(n, dtype=jnp.int32) * t for n, t in zip(T, tsh)),
-                                 indexing="ij"), -1).reshape(-1, 3)
-    return tlo, tlo + jnp.asarray(tsh, jnp.int32) - 1, T
+    int32 in C order of the tile grid, and the tile grid's shape per axis. `halo`: the box of each
+    tile together with its neighbour tiles (one tile further on every side, inside the grid)."""
+    tsh = np.asarray(_tile_shape(shape))
+    T = tuple(int(s) // int(t) for s, t in zip(shape, tsh))
+    lo = np.stack(np.meshgrid(*(np.arange(n) * t for n, t in zip(T, tsh)), indexing="ij"), -1).reshape(-1, 3)
+    hi = lo + tsh - 1
+    if halo:
+        lo, hi = np.maximum(lo - tsh, 0), np.minimum(hi + tsh, np.asarray(shape) - 1)
+    return jnp.asarray(lo, jnp.int32), jnp.asarray(hi, jnp.int32), T
 
 
 def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
-    """The `nearest` fill's per-tile bounds on max and min Ω after voxel xyz (first visited at
-    touch tv, Ω now Ov) claimed its cells; tmax, tmin, tkey: (n_tiles,) or a tile grid.
+    """The `nearest` fill's bounds on max and min Ω over boxes of voxels (tlo, thi: (n, 3)), after
+    voxel xyz (first visited at touch tv, Ω now Ov) claimed its cells; tmax, tmin, tkey: (n,) or
+    a tile grid.
 
     A cell c changes only if its new key d²(c, xyz)·H + tv is not above its owner's (`own`);
-    every key in a tile is at most `tkey`, the tile's max key when the bounds were last exact
-    (keys only fall). So a tile whose nearest cell's key exceeds tkey is untouched, and the others
+    every key in a box is at most `tkey`, the box's max key when the bounds were last exact
+    (keys only fall). So a box whose nearest cell's key exceeds tkey is untouched, and the others
     widen by Ov. `first`: the trial's first touch, which claims every cell (exact bounds).
     """
     gap = jnp.maximum(jnp.maximum(tlo - xyz, xyz - thi), 0)
@@ -528,10 +532,11 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
       neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
-      tile's max S for `prior`. Under `nearest` the tiles' max and min of Ω are bounds: exact at
-      the start of each scan block (`block_start`, with each tile's max ownership key), then
-      widened by the touched voxel's Ω in every tile where it may have claimed a cell (its
-      nearest cell's key not above the tile's max key; the first touch claims all). The sup is read from a per-trial table at the grid point
+      tile's max S for `prior`. Under `nearest` the max and min of Ω over each tile with its
+      neighbour tiles are bounds: exact at the start of each scan block (`block_start`, with the
+      max ownership key there), then widened by the touched voxel's Ω wherever it may have
+      claimed a cell (`widen_tile_bounds`: the nearest cell's key not above the max key; the
+      first touch claims all). The sup is read from a per-trial table at the grid point
       k/S_BINS just above Ŝ (`sup_bin`; exact at Ŝ = 0), a bound since the sup grows with Ŝ;
     - the score (eq:equationMain) only in the (2r+1)³ window around ô, batched as one flat block
       per trial: Ω gathered with clamped coordinates (the edge replication), its Sobel, log P(U|O)
@@ -561,6 +566,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     two_d = Z == 1
     tsh = _tile_shape(shape)
     tlo, thi, T = tile_boxes(shape)
+    nlo, nhi, _ = tile_boxes(shape, halo=True)        # each tile with its neighbour tiles
     big = jnp.iinfo(jnp.int32).max
     ax_c = [jnp.arange(s, dtype=jnp.int32) for s in shape]                          # coordinates
 
@@ -639,7 +645,11 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         tile is its own neighbour), but XLA:CPU emits an edge pad as concatenated slices in
         scalar code (0.86 µs a trial-touch for 36 tiles) and a constant pad as one bounds check.
         """
-        ident = -jnp.inf if red is jnp.maximum else jnp.inf
+        if jnp.issubdtype(t.dtype, jnp.integer):
+            info = jnp.iinfo(t.dtype)
+            ident = info.min if red is jnp.maximum else info.max
+        else:
+            ident = -jnp.inf if red is jnp.maximum else jnp.inf
         for ax in range(t.ndim):
             n = t.shape[ax]
             q = jnp.pad(t, [(1, 1) if i == ax else (0, 0) for i in range(t.ndim)], constant_values=ident)
@@ -647,7 +657,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                     jax.lax.slice_in_dim(q, 2, n + 2, axis=ax))
         return t
 
-    def update(p, nU, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst, tmax, tmin, tkey):
+    def update(p, nU, v, j, ll, loglik, LUp, LU_t, fill, own, tfirst, nmax, nmin, nkey):
         """Posterior, U, Ω of the touched voxel; the fill; per tile max log P(U|O) and Ŝ."""
         tv = jnp.minimum(tfirst[v], j)            # v's first visit: its log-likelihood slot
         tfirst = tfirst.at[v].set(tv)
@@ -662,17 +672,18 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, YZ)) * H + tv
             own = jnp.minimum(own, new)               # d²·H + first visit: the smallest owns
             fill = jnp.where(own == new, Ov, fill)    # claimed: nearer, or v's own cell
-            # tile bounds, exact at the block's start, widened here: two reductions of the grid
-            # per touch were 1.3 µs a trial-touch; once per block they are an eighth of that
-            tmax, tmin = widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, j == 0)
-            S_hat = with_neighbours(tmax, jnp.maximum) - with_neighbours(tmin, jnp.minimum)
+            # Ŝ from bounds over each tile and its neighbours, exact at the block's start,
+            # widened here: two reductions of the grid per touch were 1.3 µs a trial-touch, and
+            # the neighbour range 0.2; once per block they are an eighth of that
+            nmax, nmin = widen_tile_bounds(nmax, nmin, nkey, nlo, nhi, xyz, tv, H, Ov, j == 0)
+            S_hat = nmax - nmin
         else:
             fill = fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
             S_hat = tiles_of(tar.saliency(fill.reshape(shape)), jnp.max)
         ti = xyz // jnp.asarray(tsh)                  # v's tile
         blk = jax.lax.dynamic_slice(LUp.reshape(Psh), ti * jnp.asarray(tsh) + pwa, tsh)
         LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
-        return loglik, LUp, LU_t, fill, own, tfirst, tmax, tmin, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
+        return loglik, LUp, LU_t, fill, own, tfirst, nmax, nmin, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
 
     def make_window(L):
         rr, d2_out, Wb, st, n_out = L["rr"], L["d2_out"], L["Wb"], L["st"], L["n_out"]
@@ -764,8 +775,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         loglik=jnp.zeros((B, -(-H // BLOCK) * BLOCK, N), jnp.float32),     # by first-visit touch
         LU=jnp.where(in_grid[None, :], LU_one[:, None], -jnp.inf).astype(jnp.float32),
         LU_t=jnp.broadcast_to(LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
-        tmax=jnp.full((B,) + Tq, 0.5, jnp.float32), tmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
-        tkey=jnp.full((B,) + Tq, big, jnp.int32),
+        nmax=jnp.full((B,) + Tq, 0.5, jnp.float32), nmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
+        nkey=jnp.full((B,) + Tq, big, jnp.int32),
         fill=jnp.full((B, X, YZ), 0.5, jnp.float32),
         own=jnp.full((B, X, YZ), big, jnp.int32),
         tfirst=jnp.full((B, V), big, jnp.int32),
@@ -781,9 +792,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         v = s["target"]
         ec, ll, l, gamma, n_cov, covered, done, active = touch(
             params, keys, j, v, s["l"], s["gamma"], s["done"], s["n_cov"], s["covered"], z)
-        loglik, LU, LU_t, fill, own, tfirst, tmax, tmin, S_hat = vupdate(
+        loglik, LU, LU_t, fill, own, tfirst, nmax, nmin, S_hat = vupdate(
             params, nU, v, j, ll, s["loglik"], s["LU"], s["LU_t"], s["fill"], s["own"], s["tfirst"],
-            s["tmax"], s["tmin"], s["tkey"])
+            s["nmax"], s["nmin"], s["nkey"])
         R_hat = LU_t.reshape(B, -1) + jnp.take_along_axis(S_sup, sup_bin(S_hat), axis=1)
         nxt, proved = windows[0](qS, v, LI_wins[0], LI_sup, LU, R_hat, fill)
         bad = ~proved & ~done             # a stopped trial's next target is never touched
@@ -798,17 +809,20 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
                               nxt, bad, slots[-1])
         n_full = s["n_full"] + (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
         ns = dict(loglik=loglik, LU=LU, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
-                  tmax=tmax, tmin=tmin, tkey=s["tkey"],
+                  nmax=nmax, nmin=nmin, nkey=s["nkey"],
                   covered=covered, n_cov=n_cov, l=l, gamma=gamma, done=done, target=nxt, n_full=n_full)
         return ns, ((v, ec, active) if trace else None)
 
     def block_start(s):
-        """Exact per-tile max and min of Ω and max ownership key, at each scan block's start."""
+        """Exact max and min of Ω and max ownership key over each tile and its neighbour tiles,
+        at each scan block's start."""
         if not nearest:
             return s
-        tm = jax.vmap(lambda f, o: (tiles_of(f, jnp.max), tiles_of(f, jnp.min), tiles_of(o, jnp.max)))
-        tmax, tmin, tkey = tm(s["fill"], s["own"])
-        return dict(s, tmax=tmax, tmin=tmin, tkey=tkey)
+        tm = jax.vmap(lambda f, o: (with_neighbours(tiles_of(f, jnp.max), jnp.maximum),
+                                    with_neighbours(tiles_of(f, jnp.min), jnp.minimum),
+                                    with_neighbours(tiles_of(o, jnp.max), jnp.maximum)))
+        nmax, nmin, nkey = tm(s["fill"], s["own"])
+        return dict(s, nmax=nmax, nmin=nmin, nkey=nkey)
 
     (l, gamma, n_cov, ys), s = _run_steps(step, init, config.horizon, trace, return_state=True,
                                           block_inputs=block_normals, block_start=block_start)

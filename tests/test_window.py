@@ -258,19 +258,21 @@ def test_sup_table_bounds_the_sup(s, a, b):
     assert float(table[k]) >= sup - 1e-5 * max(1.0, abs(sup))
 
 
-def test_widened_tile_bounds_hold_the_fill():
-    """`widen_tile_bounds` (the fast kernel's per-tile max/min of the `nearest` fill, exact at each
-    block's start and widened per touch) always brackets the exact tile max and min of the fill,
-    computed here in NumPy from a random walk with revisits on a 3-D grid, and is exact at the
-    first touch."""
+@pytest.mark.parametrize("halo", [False, True])
+def test_widened_tile_bounds_hold_the_fill(halo):
+    """`widen_tile_bounds` (the fast kernel's bounds on max/min of the `nearest` fill over each tile
+    with its neighbour tiles, exact at each block's start and widened per touch) always brackets
+    the exact max and min over each box, computed here in NumPy from a random walk with revisits
+    on a 3-D grid, and is exact at the first touch. Plain tiles too (`halo=False`)."""
     shape, H = (10, 12, 2), 48
-    tsh = ex._tile_shape(shape)
-    T = tuple(s // t for s, t in zip(shape, tsh))
-    tlo, thi, T2 = ex.tile_boxes(shape)
-    assert T2 == T
+    lo, hi, T = ex.tile_boxes(shape, halo=halo)
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    assert len(lo) == int(np.prod(T))
+    if not halo:   # tiles partition the grid
+        assert np.all(hi - lo + 1 == np.asarray(ex._tile_shape(shape)))
 
-    def tiles(m, red):
-        return red(m.reshape(T[0], tsh[0], T[1], tsh[1], T[2], tsh[2]), axis=(1, 3, 5)).reshape(-1)
+    def boxes(m, red):
+        return np.array([red(m[a[0]:b[0] + 1, a[1]:b[1] + 1, a[2]:b[2] + 1]) for a, b in zip(lo, hi)])
 
     rng = np.random.default_rng(3)
     coords = np.stack(np.meshgrid(*(np.arange(s) for s in shape), indexing="ij"), -1)
@@ -282,7 +284,7 @@ def test_widened_tile_bounds_hold_the_fill():
         tfirst = {}
         for j in range(H):
             if j % ex.BLOCK == 0:          # block start: exact
-                tmax, tmin, tkey = tiles(fill, np.max), tiles(fill, np.min), tiles(own, np.max)
+                tmax, tmin, tkey = boxes(fill, np.max), boxes(fill, np.min), boxes(own, np.max)
             if j and rng.random() < 0.3:   # a revisit of an earlier voxel
                 v = np.asarray(list(tfirst)[rng.integers(len(tfirst))])
             else:
@@ -294,7 +296,8 @@ def test_widened_tile_bounds_hold_the_fill():
             own, fill = np.minimum(own, new), np.where(claim, om, fill)
             tmax, tmin = (np.asarray(q) for q in widen(
                 jnp.asarray(tmax), jnp.asarray(tmin), jnp.asarray(np.minimum(tkey, 2**31 - 1), jnp.int32),
-                tlo, thi, jnp.asarray(v, jnp.int32), jnp.int32(tv), H, jnp.float32(om), j == 0))
-            assert np.all(tmax >= tiles(fill, np.max)) and np.all(tmin <= tiles(fill, np.min)), (walk, j)
+                jnp.asarray(lo), jnp.asarray(hi), jnp.asarray(v, jnp.int32), jnp.int32(tv), H,
+                jnp.float32(om), j == 0))
+            assert np.all(tmax >= boxes(fill, np.max)) and np.all(tmin <= boxes(fill, np.min)), (walk, j)
             if j == 0:
                 assert np.all(tmax == om) and np.all(tmin == om)
