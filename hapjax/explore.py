@@ -476,6 +476,33 @@ def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
     return tmax, tmin
 
 
+def raise_tile_max_saliency(tmax, omega_map, xyz):
+    """Per-tile bounds on max S (eq:ssDetermination) after the Ω map changed at voxel xyz only.
+
+    S then changes only within Chebyshev distance 1 of xyz. Its new values there come from the
+    5-voxel patch around xyz (clamped coordinates: the map's edge replication) and raise the
+    bounds of the tiles they fall in; a value that fell leaves its tile's bound stale (still an
+    upper bound). tmax: (n_tiles,) or the tile grid (`tile_boxes`), omega_map: (X, Y, Z).
+    """
+    shape = omega_map.shape
+    tsh = _tile_shape(shape)
+    T = tuple(s // t for s, t in zip(shape, tsh))
+    sd = 2 if shape[2] == 1 else 3
+    cl = [jnp.clip(xyz[i] + jnp.arange(-2, 3), 0, shape[i] - 1) for i in range(sd)]
+    if sd == 2:
+        patch = omega_map[cl[0][:, None], cl[1][None, :], 0]
+    else:
+        patch = omega_map[cl[0][:, None, None], cl[1][None, :, None], cl[2][None, None, :]]
+    S_loc = tar.saliency_of_padded(patch, sd)                       # (3, 3) or (3, 3, 3)
+    cells = jnp.stack(jnp.meshgrid(*(xyz[i] + jnp.arange(-1, 2) for i in range(sd)), indexing="ij"), -1)
+    hi = jnp.asarray(shape[:sd]) - 1
+    ok = jnp.all((cells >= 0) & (cells <= hi), axis=-1)               # in the grid
+    tc = jnp.clip(cells, 0, hi) // jnp.asarray(tsh[:sd])
+    tid = tc[..., 0] * T[1] + tc[..., 1] if sd == 2 else (tc[..., 0] * T[1] + tc[..., 1]) * T[2] + tc[..., 2]
+    up = tmax.reshape(-1).at[tid.reshape(-1)].max(jnp.where(ok, S_loc, 0.0).reshape(-1))
+    return up.reshape(tmax.shape)
+
+
 def window_fits(shape, horizon) -> bool:
     """The windowed kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
     return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
@@ -531,8 +558,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
       its new Ω;
     - per tile (≤ 8 per axis), an upper bound R̂ on log P(U|O) + log P(S|O,T): the tile's max of
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
-      neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, the
-      tile's max S for `prior`. Under `nearest` the max and min of Ω over each tile with its
+      neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, a
+      bound on the tile's max S for `prior` (exact at each scan block's start, raised where a
+      touch moved S: `raise_tile_max_saliency`). Under `nearest` the max and min of Ω over each tile with its
       neighbour tiles are bounds: exact at the start of each scan block (`block_start`, with the
       max ownership key there), then widened by the touched voxel's Ω wherever it may have
       claimed a cell (`widen_tile_bounds`: the nearest cell's key not above the max key; the
@@ -679,7 +707,10 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             S_hat = nmax - nmin
         else:
             fill = fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
-            S_hat = tiles_of(tar.saliency(fill.reshape(shape)), jnp.max)
+            # the tiles' max S, exact at the block's start, raised where v's change moved S
+            # (a full Sobel and tile max per touch were 3.5 µs a trial-touch)
+            nmax = raise_tile_max_saliency(nmax, fill.reshape(shape), xyz)
+            S_hat = nmax
         ti = xyz // jnp.asarray(tsh)                  # v's tile
         blk = jax.lax.dynamic_slice(LUp.reshape(Psh), ti * jnp.asarray(tsh) + pwa, tsh)
         LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
@@ -816,8 +847,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     def block_start(s):
         """Exact max and min of Ω and max ownership key over each tile and its neighbour tiles,
         at each scan block's start."""
-        if not nearest:
-            return s
+        if not nearest:      # `prior`: the exact tile max of S
+            S = jax.vmap(lambda f: tiles_of(tar.saliency(f.reshape(shape)), jnp.max))(s["fill"])
+            return dict(s, nmax=S)
         tm = jax.vmap(lambda f, o: (with_neighbours(tiles_of(f, jnp.max), jnp.maximum),
                                     with_neighbours(tiles_of(f, jnp.min), jnp.minimum),
                                     with_neighbours(tiles_of(o, jnp.max), jnp.maximum)))

@@ -301,3 +301,29 @@ def test_widened_tile_bounds_hold_the_fill(halo):
             assert np.all(tmax >= boxes(fill, np.max)) and np.all(tmin <= boxes(fill, np.min)), (walk, j)
             if j == 0:
                 assert np.all(tmax == om) and np.all(tmin == om)
+
+
+@pytest.mark.parametrize("shape", [(10, 12, 1), (6, 8, 4)])
+def test_raised_tile_max_saliency_bounds_the_map(shape):
+    """`raise_tile_max_saliency` (the fast kernel's `prior` tile bounds on S, exact at a block's
+    start) bounds the exact tile max of S (SciPy's Sobel, `reference.saliency`) after each of a
+    run of single-voxel changes, edges and corners included, and is exact where S only rose."""
+    tsh = ex._tile_shape(shape)
+    T = tuple(s // t for s, t in zip(shape, tsh))
+
+    def tile_max(S):
+        return S.reshape(T[0], tsh[0], T[1], tsh[1], T[2], tsh[2]).max(axis=(1, 3, 5)).reshape(-1)
+
+    rng = np.random.default_rng(5)
+    raise_ = jax.jit(ex.raise_tile_max_saliency)
+    om = np.full(shape, 0.5, np.float32)
+    tmax = tile_max(R.saliency(om))
+    corners = [np.zeros(3, int), np.asarray(shape) - 1]
+    for k in range(40):
+        v = corners[k] if k < 2 else rng.integers(0, shape)
+        om[tuple(v)] = np.float32(rng.random())
+        tmax = np.asarray(raise_(jnp.asarray(tmax), jnp.asarray(om), jnp.asarray(v, jnp.int32)))
+        exact = tile_max(R.saliency(om))
+        assert np.all(tmax >= exact - 1e-6), k
+        if k == 0:      # from a flat map S only rose: the bound is exact
+            np.testing.assert_allclose(tmax, exact, atol=1e-6)
