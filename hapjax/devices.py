@@ -10,6 +10,25 @@ from __future__ import annotations
 import numpy as np
 
 
+def device_count(n_devices: int | None = None) -> int:
+    """How many local devices to shard over: `n_devices`, checked against the local count, or
+    all of them (None)."""
+    import jax
+
+    from hapjax.errors import HapjaxError
+
+    n_local = jax.local_device_count()
+    n = n_local if n_devices is None else int(n_devices)
+    if not 1 <= n <= n_local:
+        raise HapjaxError(f"n_devices={n_devices!r} must be in 1..{n_local} (the local devices)")
+    return n
+
+
+def padded(n: int, n_devices: int) -> int:
+    """n rounded up to a multiple of n_devices: the batch shape that shards evenly."""
+    return -(-n // n_devices) * n_devices
+
+
 def batch_mesh(n_devices: int | None = None):
     """A one-axis ('batch',) mesh over the first `n_devices` local devices (default: all)."""
     import jax

@@ -19,7 +19,7 @@ from importlib import resources
 import jax
 import numpy as np
 
-from hapjax.devices import batch_mesh, replicate, shard_batch
+from hapjax.devices import batch_mesh, device_count, padded, replicate, shard_batch
 from hapjax.errors import HapjaxError
 from hapjax.explore import broadcast_params, run_batch, trial_keys, unflatten
 from hapjax.materials import MaterialTable, default_table
@@ -124,9 +124,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         raise HapjaxError(f"trials={trials!r} must be ≥ 1")
     if chunk < 1:
         raise HapjaxError(f"chunk={chunk!r} must be ≥ 1")
-    n_dev = jax.local_device_count() if n_devices is None else int(n_devices)
-    if not 1 <= n_dev <= jax.local_device_count():
-        raise HapjaxError(f"n_devices={n_devices!r} must be in 1..{jax.local_device_count()} (the local devices)")
+    n_dev = device_count(n_devices)
     table = table or default_table()
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, table)
     # the name is static pytree data: the kernel never reads it, so blank it for the kernel and
@@ -146,7 +144,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         from tqdm import tqdm
         bar = tqdm(total=trials, unit="trial", desc=f"explore {sc.name}", leave=False)
     # every call has one shape (the last chunk padded), a multiple of the device count
-    size = -(-min(chunk, trials) // n_dev) * n_dev
+    size = padded(min(chunk, trials), n_dev)
     mesh = batch_mesh(n_dev) if n_dev > 1 else None
     tab, scn = (table, sc_kernel) if mesh is None else replicate((table, sc_kernel), mesh)
     for lo in range(0, trials, chunk):

@@ -56,7 +56,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hapjax.devices import batch_mesh, replicate, shard_batch
+from hapjax.devices import batch_mesh, device_count, padded, replicate, shard_batch
 from hapjax.errors import HapjaxError
 from hapjax.params import PARAMS, ExploreParams, Param
 
@@ -383,13 +383,8 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
     per = spec.trials * (table.n if spec.study == "confusion" else 1)
     biggest = max(len(g.settings) for g in groups) * per
     c = min(chunk, biggest)
-    import jax
-
-    n_local = jax.local_device_count()
-    n_devices = n_local if n_devices is None else int(n_devices)
-    if not 1 <= n_devices <= n_local:
-        raise HapjaxError(f"n_devices={n_devices} must be in 1..{n_local} (the local devices)")
-    pad = -(-c // n_devices) * n_devices
+    n_devices = device_count(n_devices)
+    pad = padded(c, n_devices)
     chunks = []
     for g, grp in enumerate(groups):
         n = len(grp.settings) * per
@@ -430,8 +425,6 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
 
 
 # ============================================================================ compute
-
-
 
 def _keys2(seed: int, a: np.ndarray, b: np.ndarray):
     """(B,) keys fold_in(fold_in(key(seed), a), b)."""
