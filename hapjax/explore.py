@@ -446,17 +446,29 @@ def sup_bin(s, bins=S_BINS):
     return jnp.where(s > 0.0, k, 0)
 
 
+def _tile_grid(shape):
+    """(tile side per axis, tiles per axis) of the windowed kernel's tiles."""
+    tsh = _tile_shape(shape)
+    return tsh, tuple(s // t for s, t in zip(shape, tsh))
+
+
 def tile_boxes(shape, halo: bool = False):
     """The windowed kernel's tiles (`_tile_shape`): lowest and highest voxel of each, (n_tiles, 3)
     int32 in C order of the tile grid, and the tile grid's shape per axis. `halo`: the box of each
     tile together with its neighbour tiles (one tile further on every side, inside the grid)."""
-    tsh = np.asarray(_tile_shape(shape))
-    T = tuple(int(s) // int(t) for s, t in zip(shape, tsh))
+    tsh, T = _tile_grid(shape)
+    tsh = np.asarray(tsh)
     lo = np.stack(np.meshgrid(*(np.arange(n) * t for n, t in zip(T, tsh)), indexing="ij"), -1).reshape(-1, 3)
     hi = lo + tsh - 1
     if halo:
         lo, hi = np.maximum(lo - tsh, 0), np.minimum(hi + tsh, np.asarray(shape) - 1)
     return jnp.asarray(lo, jnp.int32), jnp.asarray(hi, jnp.int32), T
+
+
+def box_sq_distance(lo, hi, xyz):
+    """Squared distance from voxel xyz to the nearest voxel of each box [lo, hi] (n, 3): int."""
+    gap = jnp.maximum(jnp.maximum(lo - xyz, xyz - hi), 0)
+    return jnp.sum(gap * gap, axis=-1)
 
 
 def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
@@ -469,8 +481,7 @@ def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
     (keys only fall). So a box whose nearest cell's key exceeds tkey is untouched, and the others
     widen by Ov. `first`: the trial's first touch, which claims every cell (exact bounds).
     """
-    gap = jnp.maximum(jnp.maximum(tlo - xyz, xyz - thi), 0)
-    maybe = (jnp.sum(gap * gap, axis=-1) * H + tv <= tkey.reshape(-1)).reshape(tmax.shape)
+    maybe = (box_sq_distance(tlo, thi, xyz) * H + tv <= tkey.reshape(-1)).reshape(tmax.shape)
     tmax = jnp.where(first, Ov, jnp.where(maybe, jnp.maximum(tmax, Ov), tmax))
     tmin = jnp.where(first, Ov, jnp.where(maybe, jnp.minimum(tmin, Ov), tmin))
     return tmax, tmin
@@ -485,8 +496,7 @@ def raise_tile_max_saliency(tmax, omega_map, xyz):
     upper bound). tmax: (n_tiles,) or the tile grid (`tile_boxes`), omega_map: (X, Y, Z).
     """
     shape = omega_map.shape
-    tsh = _tile_shape(shape)
-    T = tuple(s // t for s, t in zip(shape, tsh))
+    tsh, T = _tile_grid(shape)
     sd = 2 if shape[2] == 1 else 3
     cl = [jnp.clip(xyz[i] + jnp.arange(-2, 3), 0, shape[i] - 1) for i in range(sd)]
     if sd == 2:
@@ -494,12 +504,13 @@ def raise_tile_max_saliency(tmax, omega_map, xyz):
     else:
         patch = omega_map[cl[0][:, None, None], cl[1][None, :, None], cl[2][None, None, :]]
     S_loc = tar.saliency_of_padded(patch, sd)                       # (3, 3) or (3, 3, 3)
-    cells = jnp.stack(jnp.meshgrid(*(xyz[i] + jnp.arange(-1, 2) for i in range(sd)), indexing="ij"), -1)
-    hi = jnp.asarray(shape[:sd]) - 1
+    # the cells whose S changed, in S_loc's order (z only when the grid has a z extent)
+    cells = jnp.stack(jnp.meshgrid(*(xyz[i] + jnp.arange(-1, 2) if i < sd else xyz[i:i + 1]
+                                     for i in range(3)), indexing="ij"), -1).reshape(-1, 3)
+    hi = jnp.asarray(shape) - 1
     ok = jnp.all((cells >= 0) & (cells <= hi), axis=-1)               # in the grid
-    tc = jnp.clip(cells, 0, hi) // jnp.asarray(tsh[:sd])
-    tid = tc[..., 0] * T[1] + tc[..., 1] if sd == 2 else (tc[..., 0] * T[1] + tc[..., 1]) * T[2] + tc[..., 2]
-    up = tmax.reshape(-1).at[tid.reshape(-1)].max(jnp.where(ok, S_loc, 0.0).reshape(-1))
+    tid = flat_index(jnp.clip(cells, 0, hi) // jnp.asarray(tsh), T)   # their tiles
+    up = tmax.reshape(-1).at[tid].max(jnp.where(ok, S_loc.reshape(-1), 0.0))
     return up.reshape(tmax.shape)
 
 
@@ -560,8 +571,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
       log P(U|O) plus sup log P(S|O,T) on [0, Ŝ], with Ŝ the range of Ω over the tile and its
       neighbour tiles (S ≤ max Ω − min Ω over a voxel's 3×3×3 neighbourhood) for `nearest`, a
       bound on the tile's max S for `prior` (exact at each scan block's start, raised where a
-      touch moved S: `raise_tile_max_saliency`). Under `nearest` the max and min of Ω over each tile with its
-      neighbour tiles are bounds: exact at the start of each scan block (`block_start`, with the
+      touch moved S: `raise_tile_max_saliency`). Under `nearest` the max and min of Ω over each
+      tile with its neighbour tiles are bounds: exact at the start of each scan block (`block_start`, with the
       max ownership key there), then widened by the touched voxel's Ω wherever it may have
       claimed a cell (`widen_tile_bounds`: the nearest cell's key not above the max key; the
       first touch claims all). The sup is read from a per-trial table at the grid point
@@ -748,8 +759,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
             else:   # every tile with voxels outside the window
                 rra, c = jnp.asarray(rr), xyz[:, None]
                 inside = jnp.all((tlo >= c - rra) & (thi <= c + rra), axis=-1)
-                gap = jnp.maximum(jnp.maximum(tlo - c, c - thi), 0)
-                d2t = jnp.maximum(jnp.sum(gap * gap, axis=-1), d2_out)
+                d2t = jnp.maximum(box_sq_distance(tlo, thi, c), d2_out)
                 bound = jnp.max(jnp.where(inside, -jnp.inf, jnp.take_along_axis(LIs, at[d2t], axis=1) + R_hat), axis=1)
                 proved = best[:, 0] > bound + PROOF_MARGIN
             if config.tie == "random":
