@@ -11,7 +11,7 @@ of the first kernel's measurements (before the windowed kernel) stay in results/
 
 import sys
 
-from hapjax.cli import main
+from hapjax.io.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["bench", "--what", "explore", *sys.argv[1:]]))

@@ -1,6 +1,6 @@
 """Throughput of π_per: `hapjax bench --what perception` (see hapjax/bench.py).
 
-Kept as a script for old instructions: the NumPy classifier, `confusion.classify_batch` and the
+Kept as a script for old instructions: the NumPy classifier, `classify.classify_batch` and the
 whole `confusion_counts` driver at each chunk size, interleaved repeats, medians; rows appended
 to results/bench/suite.csv with a throughput plot. The rows this script wrote before the suite
 stay in results/bench/perception.csv.
@@ -10,7 +10,7 @@ stay in results/bench/perception.csv.
 
 import sys
 
-from hapjax.cli import main
+from hapjax.io.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["bench", "--what", "perception", *sys.argv[1:]]))

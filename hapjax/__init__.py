@@ -15,14 +15,14 @@ Submodules: `perception` (π_per), `target` (π_tar), `explore` (the trial kerne
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "simulate": "hapjax.exploration", "ExploreRun": "hapjax.exploration",
-    "ExploreParams": "hapjax.params", "ExploreConfig": "hapjax.params", "PARAMS": "hapjax.params",
-    "MaterialTable": "hapjax.materials", "load_table": "hapjax.materials", "default_table": "hapjax.materials",
-    "Scenario": "hapjax.scenarios", "load_scenario": "hapjax.scenarios", "make_scenario": "hapjax.scenarios",
+    "simulate": "hapjax.studies.simulate", "ExploreRun": "hapjax.studies.simulate",
+    "ExploreParams": "hapjax.model.params", "ExploreConfig": "hapjax.model.params", "PARAMS": "hapjax.model.params",
+    "MaterialTable": "hapjax.model.materials", "load_table": "hapjax.model.materials", "default_table": "hapjax.model.materials",
+    "Scenario": "hapjax.model.scenarios", "load_scenario": "hapjax.model.scenarios", "make_scenario": "hapjax.model.scenarios",
     "HapjaxError": "hapjax.errors",
-    "run_batch": "hapjax.explore", "trial_keys": "hapjax.explore",
-    "confusion_counts": "hapjax.confusion",
-    "reproduce": "hapjax.reproduce", "ReproduceConfig": "hapjax.reproduce",
+    "run_batch": "hapjax.engine.kernels", "trial_keys": "hapjax.engine.kernels",
+    "confusion_counts": "hapjax.studies.confusion",
+    "reproduce": "hapjax.studies.reproduce", "ReproduceConfig": "hapjax.studies.reproduce",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import jax
 import pytest
 
-from hapjax import bench
+from hapjax.studies import bench
 
 
 @pytest.mark.parametrize("before", [True, False])

@@ -1,10 +1,10 @@
-"""Calibration of the material table against the paper's Table I (hapjax.calibrate)."""
+"""Calibration of the material table against the paper's Table I (hapjax.studies.calibrate)."""
 
 import numpy as np
 import pytest
 
-from hapjax import calibrate
-from hapjax.materials import default_table, default_table_metadata, load_table
+from hapjax.studies import calibrate
+from hapjax.model.materials import default_table, default_table_metadata, load_table
 
 # Targets of the calibration, stated for the exact model at 4000 trials per material.
 TARGET_TV = 0.05

@@ -9,11 +9,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hapjax import confusion as cf
-from hapjax.cli import main
-from hapjax.materials import default_table, default_table_metadata
+from hapjax.engine import classify
+from hapjax.studies import confusion as cf
+from hapjax.io.cli import main
+from hapjax.model.materials import default_table, default_table_metadata
 
-PAPER_DIR = Path(cf.__file__).parent / "data" / "paper"
+PAPER_DIR = Path(cf.__file__).resolve().parents[1] / "data" / "paper"
 
 
 def run_cli(argv, capsys):
@@ -63,7 +64,7 @@ def test_counts_follow_the_key_convention():
     fold = jax.jit(jax.vmap(lambda k, a, b: jax.random.fold_in(jax.random.fold_in(k, a), b), in_axes=(None, 0, 0)))
     for s, lam in enumerate(noises):
         keys = fold(jax.random.fold_in(jax.random.key(seed), s), jnp.asarray(mp), jnp.asarray(tp))
-        d = np.asarray(cf.classify_batch(t, jnp.asarray(mp, jnp.int32), jnp.full(mp.shape, lam), keys, 5))[:n]
+        d = np.asarray(classify.classify_batch(t, jnp.asarray(mp, jnp.int32), jnp.full(mp.shape, lam), keys, 5))[:n]
         for j, k in enumerate((0, 4)):
             ref = np.zeros((10, 10), np.int64)
             np.add.at(ref, (m, d[:, k]), 1)

@@ -17,13 +17,13 @@ import jax
 import numpy as np
 import pytest
 
-from hapjax import cli
+from hapjax.io import cli
 from hapjax.errors import HapjaxError
-from hapjax.exploration import simulate
-from hapjax.explore import trial, trial_keys, unflatten
-from hapjax.materials import default_table
-from hapjax.params import ExploreConfig, ExploreParams
-from hapjax.scenarios import builtin_scenarios
+from hapjax.studies.simulate import simulate
+from hapjax.engine.kernels import trial, trial_keys, unflatten
+from hapjax.model.materials import default_table
+from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.scenarios import builtin_scenarios
 
 import reference as R
 

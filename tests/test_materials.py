@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from hapjax.cli import build_parser, main
+from hapjax.io.cli import build_parser, main
 from hapjax.errors import HapjaxError
-from hapjax.materials import COLUMNS, MATERIAL_NAMES, NUMERIC, default_table, load_table
+from hapjax.model.materials import COLUMNS, MATERIAL_NAMES, NUMERIC, default_table, load_table
 
 
 def good_rows():
@@ -135,7 +135,7 @@ def test_task_material_not_in_table_via_cli(tmp_path, capsys):
 
 def test_real_exit_code_via_subprocess(tmp_path):
     path = write_yaml(tmp_path / "bad.yaml", _mutate(good_rows(), 3, sigma_E=-2.0))
-    r = subprocess.run([sys.executable, "-m", "hapjax.cli", "materials", "--materials", str(path)],
+    r = subprocess.run([sys.executable, "-m", "hapjax.io.cli", "materials", "--materials", str(path)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stdout == ""
@@ -183,7 +183,7 @@ def test_materials_command_prints_the_default_table(capsys):
 
 def test_calibrate_command_is_wired(tmp_path, capsys, monkeypatch):
     """`hapjax calibrate` calls fit_table(seed=…) and write_table (the fit itself is stubbed)."""
-    cal = pytest.importorskip("hapjax.calibrate")
+    cal = pytest.importorskip("hapjax.studies.calibrate")
     seen = {}
 
     def fake_fit(seed=0, **kw):

@@ -13,9 +13,11 @@ from hypothesis import strategies as st
 from scipy.special import logsumexp
 from scipy.stats import norm
 
-from hapjax import confusion as cf
-from hapjax import perception as per
-from hapjax.materials import MaterialTable
+from hapjax.engine import classify
+from hapjax.engine import rng as hrng
+from hapjax.studies import confusion as cf
+from hapjax.model import perception as per
+from hapjax.model.materials import MaterialTable
 
 RTOL = 1e-5
 B = 1024  # one trial-batch shape shared by most tests: fewer compiles
@@ -111,7 +113,7 @@ def test_map_ties_go_to_lowest_index():
     t = MaterialTable(mu_E=jnp.asarray([1.0, 2.0, 3.0, 2.0]), sigma_E=jnp.asarray([0.5, 0.7, 0.5, 0.7]),
                       mu_C=jnp.asarray([1.0, 5.0, 2.0, 5.0]), sigma_C=jnp.asarray([0.5, 1.0, 0.5, 1.0]),
                       names=("a", "b", "c", "d"))
-    d = np.asarray(cf.classify_batch(t, jnp.full((B,), 3, jnp.int32), jnp.zeros(B), trial_keys(B), 5))
+    d = np.asarray(classify.classify_batch(t, jnp.full((B,), 3, jnp.int32), jnp.zeros(B), trial_keys(B), 5))
     assert not np.any(d == 3) and np.mean(d == 1) > 0.5
     e, c = random_samples(np.random.default_rng(1), t, (200,))
     for a_, c_ in zip(e[:20], c[:20]):
@@ -127,7 +129,7 @@ def test_classify_batch_matches_reference_on_random_tables():
         mats = rng.integers(0, 10, b).astype(np.int32)
         noise = rng.choice([0.0, 0.25, 0.5, 1.0], b).astype(np.float32)
         keys = trial_keys(b, seed=rep)
-        ours = np.asarray(cf.classify_batch(table, jnp.asarray(mats), jnp.asarray(noise), keys, k))
+        ours = np.asarray(classify.classify_batch(table, jnp.asarray(mats), jnp.asarray(noise), keys, k))
         z = np.asarray(jax.vmap(lambda kk: jax.random.normal(kk, (k, 2)))(keys), np.float64)  # (B, K, 2)
         p = as64(table)
         mu_E, mu_C = p["mu_E"][mats][:, None], p["mu_C"][mats][:, None]
@@ -161,16 +163,16 @@ def test_threefry_helpers_are_bit_identical_to_jax_random():
     kd = jax.random.key_data(keys)
     data = jnp.asarray(np.arange(257, dtype=np.uint32) * np.uint32(2654435761))
     ref = jax.random.key_data(jax.vmap(jax.random.fold_in)(keys, data))
-    assert np.array_equal(np.asarray(jax.jit(cf.fold_in_data)(kd, data)), np.asarray(ref))
+    assert np.array_equal(np.asarray(jax.jit(hrng.fold_in_data)(kd, data)), np.asarray(ref))
     if jax.config.jax_threefry_partitionable:  # the default since JAX 0.5
-        z = jax.jit(cf.trial_normals, static_argnums=1)(kd, 7)
+        z = jax.jit(hrng.trial_normals, static_argnums=1)(kd, 7)
         ref = jax.vmap(lambda kk: jax.random.normal(kk, (7, 2)))(keys)
         assert np.array_equal(np.asarray(jnp.transpose(z, (2, 0, 1))), np.asarray(ref))
 
 
 def test_float_divmod_is_exact_for_trial_indices():
     rng = np.random.default_rng(12)
-    f = jax.jit(cf._divmod)
+    f = jax.jit(classify._divmod)
     for d in (1, 2, 3, 7, 400, 1000, 4097, 99991, 1 << 20, cf.MAX_TRIALS):
         i = np.concatenate([rng.integers(0, min(2**31 - 1, 64 * d), 5000), [0, d - 1, d, 10 * d - 1, 10 * d]])
         i = i[i < 2**31].astype(np.int32)
@@ -182,8 +184,8 @@ def test_raw_uint32_keys_equal_typed_keys():
     t = random_table(np.random.default_rng(4))
     keys = trial_keys(B)
     m = jnp.arange(B, dtype=jnp.int32) % 10
-    a = cf.classify_batch(t, m, jnp.full(B, 0.5), keys, 5)
-    b = cf.classify_batch(t, m, jnp.full(B, 0.5), jax.random.key_data(keys), 5)
+    a = classify.classify_batch(t, m, jnp.full(B, 0.5), keys, 5)
+    b = classify.classify_batch(t, m, jnp.full(B, 0.5), jax.random.key_data(keys), 5)
     assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
@@ -204,8 +206,8 @@ def test_jit_equals_eager():
     keys = trial_keys(B)
     m = jnp.asarray(rng.integers(0, 10, B), jnp.int32)
     lam = jnp.full((B,), 0.5)
-    whole = jax.jit(cf.classify_batch, static_argnums=4)(t, m, lam, keys, 5)
-    assert np.array_equal(np.asarray(whole), np.asarray(cf.classify_batch(t, m, lam, keys, 5)))
+    whole = jax.jit(classify.classify_batch, static_argnums=4)(t, m, lam, keys, 5)
+    assert np.array_equal(np.asarray(whole), np.asarray(classify.classify_batch(t, m, lam, keys, 5)))
 
 
 def test_vmap_equals_stacked_unbatched_calls():
@@ -231,8 +233,8 @@ def test_vmap_equals_stacked_unbatched_calls():
     s = jnp.stack([trial(keys[i], t, mats[i], lam[i], 4) for i in range(n)])
     assert np.array_equal(np.asarray(v), np.asarray(s))
     # classify_batch: a batch (per-trial materials and noise) is the stack of one-trial batches
-    v = np.asarray(cf.classify_batch(t, mats, lam, keys, 4))
-    s = np.concatenate([np.asarray(cf.classify_batch(t, mats[i:i + 1], lam[i:i + 1], keys[i:i + 1], 4))
+    v = np.asarray(classify.classify_batch(t, mats, lam, keys, 4))
+    s = np.concatenate([np.asarray(classify.classify_batch(t, mats[i:i + 1], lam[i:i + 1], keys[i:i + 1], 4))
                         for i in range(n)])
     assert np.array_equal(v, s)
 
@@ -243,9 +245,9 @@ def test_prefix_property_decisions_do_not_depend_on_n_samples():
     keys = trial_keys(B, seed=9)
     mats = jnp.asarray(rng.integers(0, 10, B), jnp.int32)
     lam = jnp.full((B,), 0.5)
-    full = np.asarray(cf.classify_batch(t, mats, lam, keys, 8))
+    full = np.asarray(classify.classify_batch(t, mats, lam, keys, 8))
     for k in (1, 5):
-        assert np.array_equal(np.asarray(cf.classify_batch(t, mats, lam, keys, k)), full[:, :k])
+        assert np.array_equal(np.asarray(classify.classify_batch(t, mats, lam, keys, k)), full[:, :k])
     a = cf.confusion_counts(t, 50, samples=(1, 5), noises=(0.5,), seed=1)
     b = cf.confusion_counts(t, 50, samples=(3, 1), noises=(0.5,), seed=1)
     assert np.array_equal(a[:, 0], b[:, 1])
@@ -262,7 +264,7 @@ def test_confusion_counts_do_not_depend_on_chunking():
 
 def test_noise_levels_compile_once():
     t = random_table(np.random.default_rng(9))
-    kernels = (cf._trial_keys_kernel, cf._bits_kernel, cf._normal_kernel, cf._cells_kernel)
+    kernels = (classify._trial_keys_kernel, classify._bits_kernel, classify._normal_kernel, classify._cells_kernel)
     before = [k._cache_size() for k in kernels]
     cf.confusion_counts(t, 30, samples=(1, 5), noises=(0.0, 0.3, 0.6, 2.0), seed=0, chunk=97)
     assert [k._cache_size() - b for k, b in zip(kernels, before)] == [1, 1, 1, 1]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from hapjax.reproduce import ReproduceConfig, reproduce
+from hapjax.studies.reproduce import ReproduceConfig, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "results" / "data"
@@ -49,7 +49,7 @@ def test_rerun_resumes_every_stage_and_rewrites_the_same_report(quick):
 
 
 def test_explore_csv_is_deterministic(quick):
-    from hapjax.exploration import simulate
+    from hapjax.studies.simulate import simulate
 
     out, cfg, _ = quick
     again = simulate("I", cfg.explore_trials, fill="nearest", seed=cfg.seed, chunk=cfg.chunk)

@@ -1,4 +1,4 @@
-"""hapjax.runner: atomic chunks, manifest, resume, refusal of a changed config, bounded memory."""
+"""hapjax.engine.runner: atomic chunks, manifest, resume, refusal of a changed config, bounded memory."""
 
 import json
 import tracemalloc
@@ -6,9 +6,9 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from hapjax import runner
+from hapjax.engine import runner
 from hapjax.errors import HapjaxError
-from hapjax.runner import ChunkStore
+from hapjax.engine.runner import ChunkStore
 
 
 def _store(tmp_path, cfg=None, n=5, size=3, name="run"):
@@ -165,7 +165,7 @@ def test_process_round_robin(tmp_path):
 
 def _fake_explore_run(tmp_path, trials, chunk, measure=True):
     """A sweep plan run with a cheap NumPy fake kernel; returns the tracemalloc peak (bytes)."""
-    from hapjax import sweep
+    from hapjax.studies import sweep
 
     spec = sweep.make_spec("explore", trials, [("noise", "0,0.5")], outputs=["results", "trials"])
     plan = sweep.plan_sweep(spec, chunk)

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hapjax import cli
-from hapjax.scenarios import benchmark_mask, builtin_scenarios, load_scenario, make_scenario
+from hapjax.io import cli
+from hapjax.model.scenarios import benchmark_mask, builtin_scenarios, load_scenario, make_scenario
 
 import reference as R
 

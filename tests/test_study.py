@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hapjax.cli import main
+from hapjax.io.cli import main
 from hapjax.errors import HapjaxError
-from hapjax.studies import load_study, parse_study, prepare_study, read_yaml
+from hapjax.studies.study_file import load_study, parse_study, prepare_study, read_yaml
 
 REPO = Path(__file__).resolve().parents[1]
 NOISE = REPO / "studies" / "noise.yaml"

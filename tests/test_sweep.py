@@ -1,4 +1,4 @@
-"""hapjax.sweep and `hapjax sweep`: parsing, validation, keys, one compile, invariance, resume."""
+"""hapjax.studies.sweep and `hapjax sweep`: parsing, validation, keys, one compile, invariance, resume."""
 
 import csv
 import functools
@@ -16,10 +16,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hapjax import explore, sweep
-from hapjax.cli import main
+from hapjax.engine import classify
+from hapjax.engine import kernels as explore
+from hapjax.studies import sweep
+from hapjax.io.cli import main
 from hapjax.errors import HapjaxError
-from hapjax.params import PARAMS
+from hapjax.model.params import PARAMS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -314,7 +316,7 @@ def test_fewer_devices_than_local(tmp_path):
 
 
 def _run(argv, devices, **kw):
-    return subprocess.run([sys.executable, "-m", "hapjax.cli", *argv], env=_env(devices),
+    return subprocess.run([sys.executable, "-m", "hapjax.io.cli", *argv], env=_env(devices),
                           capture_output=True, text=True, timeout=300, **kw)
 
 
@@ -338,7 +340,7 @@ def test_one_or_two_devices_give_identical_files(reference, tmp_path):
 def test_kill_9_then_resume_gives_identical_files(reference, tmp_path):
     out = tmp_path / "killed"
     argv = SLOW + ["--chunk", "2", "--out", str(out)]
-    proc = subprocess.Popen([sys.executable, "-m", "hapjax.cli", *argv], env=_env(2),
+    proc = subprocess.Popen([sys.executable, "-m", "hapjax.io.cli", *argv], env=_env(2),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     first = out / ".chunks" / "chunk_000000.npy"
     deadline = time.time() + 240
@@ -361,17 +363,7 @@ def test_kill_9_then_resume_gives_identical_files(reference, tmp_path):
 
 # ------------------------------------------------------------------ confusion
 
-def _confusion_ready():
-    try:
-        from hapjax import confusion  # noqa: F401
-    except ImportError:
-        return False
-    return hasattr(confusion, "classify_batch")
-
-
-@pytest.mark.skipif(not _confusion_ready(), reason="hapjax.confusion not there yet")
 def test_confusion_sweep(tmp_path):
-    from hapjax import confusion
 
     spec = sweep.make_spec("confusion", 6, [("noise", "0,0.5"), ("samples", "1,3")])
     a = sweep.run_sweep(spec, tmp_path / "a", chunk=7, quiet=True)
@@ -389,14 +381,14 @@ def test_confusion_sweep(tmp_path):
     # the documented key and the compiled sample count: setting 3 (λ=0.5, 3 samples), material 8
     f = jax.random.fold_in
     keys = jnp.stack([f(f(f(jax.random.key(0), 3), 7), t) for t in range(6)])
-    dec = confusion.classify_batch(spec_table(), jnp.full(6, 7, jnp.int32),
+    dec = classify.classify_batch(spec_table(), jnp.full(6, 7, jnp.int32),
                                    jnp.full(6, 0.5, jnp.float32), keys, 3)
     mine = [r for r in trials[1:] if r[0] == "8"]
     assert [[int(x) - 1 for x in r[2:]] for r in mine] == np.asarray(dec).tolist()
 
 
 def spec_table():
-    from hapjax.materials import load_table
+    from hapjax.model.materials import load_table
 
     return load_table()
 
@@ -447,10 +439,10 @@ _dense_maps = jax.jit(explore.dense_maps, static_argnames=("config",))
 
 
 def _check_maps(spec, vals, scen):
-    from hapjax import perception as per
-    from hapjax.materials import load_table
-    from hapjax.params import ExploreConfig, ExploreParams
-    from hapjax.scenarios import load_scenario
+    from hapjax.model import perception as per
+    from hapjax.model.materials import load_table
+    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.scenarios import load_scenario
 
     table = load_table()
     scenario = load_scenario(scen, table)
@@ -480,7 +472,7 @@ def test_cli_asks_for_one_cpu_device_per_core(monkeypatch):
     never over an explicit XLA_FLAGS setting, and HAPJAX_CPU_DEVICES overrides the core count."""
     import sys
 
-    from hapjax import cli
+    from hapjax.io import cli
     from hapjax.errors import HapjaxError
 
     monkeypatch.delitem(sys.modules, "jax")

@@ -1,4 +1,4 @@
-"""π_tar functions (hapjax.target) in lockstep with the NumPy/SciPy reference and golden.json."""
+"""π_tar functions (hapjax.model.target) in lockstep with the NumPy/SciPy reference and golden.json."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hapjax import target as tar
-from hapjax.params import ExploreParams
+from hapjax.model import target as tar
+from hapjax.model.params import ExploreParams
 
 import reference as R
 

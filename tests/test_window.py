@@ -18,11 +18,11 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from jax.scipy.special import betaln
 
-from hapjax import explore as ex
-from hapjax.materials import default_table
-from hapjax.params import ExploreConfig, ExploreParams
-from hapjax.scenarios import builtin_scenarios, make_scenario
-from hapjax import target as tar
+from hapjax.engine import kernels as ex
+from hapjax.model.materials import default_table
+from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.scenarios import builtin_scenarios, make_scenario
+from hapjax.model import target as tar
 
 import reference as R
 

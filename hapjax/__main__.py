@@ -1,0 +1,7 @@
+"""`python -m hapjax`: the command line."""
+
+import sys
+
+from hapjax.io.cli import main
+
+sys.exit(main())

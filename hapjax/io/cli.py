@@ -1,0 +1,110 @@
+"""The `hapjax` command line: a thin layer over the Python API.
+
+Each subcommand lives in its own module under `hapjax/commands/` and exposes
+`register(subparsers)`, which adds a parser whose `func(args)` runs it. Errors a user can
+cause (`HapjaxError`) become one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from hapjax import __version__
+from hapjax.errors import HapjaxError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like HapjaxError
+        sys.stderr.write(f"hapjax: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import hapjax.io.commands as pkg
+
+    parser = _Parser(prog="hapjax", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"hapjax {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for mod in sorted(m.name for m in pkgutil.iter_modules(pkg.__path__)):
+        importlib.import_module(f"hapjax.io.commands.{mod}").register(sub)
+    return parser
+
+
+def use_every_core() -> int | None:
+    """One XLA host device per CPU core, so that sweeps shard their chunks over all of them.
+
+    Sets `--xla_force_host_platform_device_count` in XLA_FLAGS before JAX starts (JAX's own way
+    to get several CPU devices; results are byte-identical for any device count). Nothing is
+    changed when XLA_FLAGS already sets it, when HAPJAX_CPU_DEVICES=1, or once JAX is imported.
+    HAPJAX_CPU_DEVICES=N asks for N devices. Returns the count set, or None.
+    """
+    import os
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    want = os.environ.get("HAPJAX_CPU_DEVICES")
+    if "xla_force_host_platform_device_count" in flags or "jax" in sys.modules:
+        return None
+    try:
+        n = int(want) if want else (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                                    else os.cpu_count() or 1)
+    except ValueError:
+        raise HapjaxError(f"HAPJAX_CPU_DEVICES={want!r} is not an integer") from None
+    if n <= 1:
+        return None
+    os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    return n
+
+
+def enable_compilation_cache() -> str | None:
+    """Keep compiled kernels on disk between runs (JAX's persistent compilation cache).
+
+    The folder is $HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax/xla (~/.cache/hapjax/xla);
+    HAPJAX_CACHE=off disables it. A later run of the same command then loads the kernels instead
+    of compiling them. Returns the folder, or None when disabled or not writable.
+    """
+    import os
+    from pathlib import Path
+
+    where = os.environ.get("HAPJAX_CACHE")
+    if where and where.lower() in ("off", "0", "none", "false"):
+        return None
+    path = Path(where) if where else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hapjax" / "xla"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    return str(path)
+
+
+def main(argv=None) -> int:
+    try:
+        use_every_core()
+    except HapjaxError as e:
+        sys.stderr.write(f"hapjax: error: {e}\n")
+        return 2
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    enable_compilation_cache()
+    try:
+        rc = args.func(args)
+    except HapjaxError as e:
+        sys.stderr.write(f"hapjax: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("hapjax: interrupted; finished chunks are kept, rerun the same command to resume\n")
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

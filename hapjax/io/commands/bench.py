@@ -1,0 +1,61 @@
+"""`hapjax bench`: the benchmark suite (exploration and perception throughput, side by side)."""
+
+from __future__ import annotations
+
+import sys
+
+
+def _ints(s):
+    from hapjax.errors import HapjaxError
+
+    try:
+        v = [int(x) for x in s.split(",") if x.strip()]
+    except ValueError:
+        raise HapjaxError(f"{s!r} is not a comma-separated list of integers") from None
+    if not v or min(v) < 1:
+        raise HapjaxError(f"{s!r}: every value must be an integer ≥ 1")
+    return v
+
+
+def register(sub):
+    p = sub.add_parser("bench", help="benchmark suite: NumPy loop, dense, incremental and fast kernels side "
+                                     "by side; CSV and a throughput plot")
+    p.add_argument("--what", choices=["explore", "perception", "both"], default="both")
+    p.add_argument("--scenario", default="II", help="exploration scenario (default II)")
+    p.add_argument("--fill", choices=["nearest", "prior"], default="nearest")
+    p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run (default 4096)")
+    p.add_argument("--batches", default="64,256,1024", help="exploration batch sizes (default 64,256,1024)")
+    p.add_argument("--kernels", default="fast,incremental", help="kernels timed at every batch size")
+    p.add_argument("--dense-trials", type=int, default=8, help="dense-kernel trials, one batch (0: skip)")
+    p.add_argument("--numpy-trials", type=int, default=3, help="NumPy-loop trials (0: skip)")
+    p.add_argument("--max-touches", type=int, default=100)
+    p.add_argument("--perception-trials", type=int, default=1_000_000)
+    p.add_argument("--chunks", default="16384,65536,262144", help="perception chunk sizes")
+    p.add_argument("--repeats", type=int, default=3, help="timed repeats, interleaved (≥ 3; median reported)")
+    p.add_argument("--out", default="results/bench", help="folder of suite.csv (appended) and throughput.png")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from pathlib import Path
+
+    from hapjax.studies import bench
+    from hapjax.errors import HapjaxError
+
+    if args.repeats < 3:
+        raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")
+    kernels = [k.strip() for k in args.kernels.split(",") if k.strip()]
+    bad = [k for k in kernels if k not in ("fast", "incremental", "minor")]
+    if bad:
+        raise HapjaxError(f"--kernels: {', '.join(bad)} not allowed (allowed: fast, incremental, minor)")
+    say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
+    rows = []
+    if args.what in ("explore", "both"):
+        rows += bench.explore(args.scenario, args.fill, args.trials, _ints(args.batches), kernels,
+                              args.dense_trials, args.numpy_trials, args.repeats, args.max_touches, progress=say)
+    if args.what in ("perception", "both"):
+        rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
+    print(bench.format_rows(rows))
+    for f in bench.write(rows, Path(args.out)):
+        print(f"wrote {f}")
+    return 0

@@ -1,0 +1,25 @@
+"""`hapjax study FILE.yaml`: run every sub-study of a YAML study file (resumable)."""
+
+from __future__ import annotations
+
+import sys
+
+
+def register(sub):
+    p = sub.add_parser("study", help="run a YAML study file: several sweeps, each in its own subfolder",
+                       description="Run every sub-study of a YAML study file (see studies/*.yaml). "
+                                   "Rerun the same command to resume after an interruption.")
+    p.add_argument("file", metavar="FILE.yaml", help="study file")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out:')")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--overwrite", action="store_true", help="replace another run in the folder")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from hapjax.studies.study_file import run_study
+
+    out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite)
+    if not args.quiet:
+        sys.stderr.write(f"hapjax: study {args.file} -> {out}\n")
+    return 0

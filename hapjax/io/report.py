@@ -1,0 +1,206 @@
+"""REPORT.md for `hapjax reproduce`: each published result, the paper's numbers beside ours."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import numpy as np
+
+from hapjax.model.materials import MATERIAL_NAMES
+
+SPEC = "../docs/SPEC.md"
+
+#: Where hapjax departs from (or fills a gap in) the paper's text; (what, why, SPEC lines).
+DEPARTURES = (
+    ("Material table μ_E, σ_E, μ_C, σ_C estimated by fitting both published confusion tables",
+     "the paper's values come from figures of Xu et al. (2013) that are not available", "L25-L30"),
+    ("Noise q ~ N(0, λ·μ) with λ = 0.5 read as a standard deviation",
+     "the paper writes N(0, μ/2) without saying variance or deviation", "L34-L37"),
+    ("Noise-level study at λ ∈ {0.25, 0.5, 1.0}", "the paper's bar figure and its levels are lost", "L38-L39"),
+    ("Inhibition exponent read as (1−d)^(β−1)",
+     "the printed (1−d)^(1−β) grows without bound as d → 1 and cannot stay in [0, 1]", "L43-L47"),
+    ("U normalised by log N; Ω with a = silicone, b = wood", "eq. uncertainty_level/omega, made explicit", "L48-L50"),
+    ("3-D Sobel as scipy.ndimage.sobel, edge-replicate padding, s_norm = 16",
+     "the paper cites an operator 'analogous to' Bhattacharya (1996) without the kernel", "L51-L54"),
+    ("Each map clipped to [1e-6, 1 − 1e-6] before its Beta log-density; ties to the lowest index",
+     "Beta(3,1) is 0 at S = 0, so without clipping a map without saliency is a tie of zeros", "L57-L60"),
+    ("Unvisited voxels: two readings, `prior` (literal) and `nearest`; the default is decided by measurement",
+     "the paper does not say what Ω and U an untouched voxel has", "L61-L70"),
+    ("Stop rule: 95 % of benchmark voxels within Chebyshev distance 1 of a visited voxel, or 100 touches",
+     "the paper gives l per trial but no stop rule", "L78-L80"),
+    ("Scenario shapes (straight edge, arch, disk) reconstructed from the text and start voxels",
+     "the scenario figures are lost", "L87-L93"),
+)
+
+
+def _pct(x):
+    return f"{100 * x:.1f} %"
+
+
+def _f(x, n=2):
+    return f"{x:.{n}f}"
+
+
+def render(cfg, results: dict) -> str:
+    """Markdown report from the JSON results of the reproduce stages."""
+    L = []
+    quick = cfg.explore_trials < 1000
+    L.append("# hapjax: reproduction of Martins, Ferreira & Dias (IROS 2014)\n")
+    L.append(f"Written by `hapjax reproduce{' --quick' if quick else ''}` (seed {cfg.seed}). "
+             "Every number below is measured by this run; the paper's numbers are from its Tables I and II. "
+             "The model's readings of what the paper leaves open are fixed in [SPEC]({}); "
+             "see *Departures* at the end.\n".format(SPEC))
+    if quick:
+        L.append("> **Quick run**: fewer trials than the full reproduction; intervals are wide. "
+                 "Run `hapjax reproduce` for the full numbers.\n")
+
+    conf = results.get("confusion", {})
+    expl = results.get("explore", {})
+    fill = cfg.default_fill
+    # ---------------------------------------------------------------- headline
+    L.append("## Headline: the paper's numbers beside ours\n")
+    L.append("| result | paper | hapjax | difference |")
+    L.append("|---|---|---|---|")
+    for k in (0, 4):
+        r = conf.get(f"stats_k{k}")
+        if r:
+            p = conf["paper"][f"k{k}"]["recognition"]
+            L.append(f"| Table I average recognition, {1 if k == 0 else 5} sample{'s' if k else ''} "
+                     f"(k={k}, {r['trials']} trials/material) | {_pct(p)} | {_pct(r['recognition'])} | "
+                     f"{100 * (r['recognition'] - p):+.1f} points |")
+            L.append(f"| Table I mean row TV distance to the paper (k={k}) | 0 | {_f(r['mean_tv'], 3)} | |")
+    for name in ("I", "II", "III"):
+        e = expl.get(f"{fill}/{name}")
+        if e:
+            s, p = e["summary"], e["paper"]
+            L.append(f"| Table II Scenario {name}: Γ/l (cm), μ over {s['trials']} trials | {p['gamma_per_l']} | "
+                     f"{_f(s['gamma_per_l']['mean'], 3)} | {s['gamma_per_l']['mean'] - p['gamma_per_l']:+.3f} |")
+            L.append(f"| Table II Scenario {name}: l (touches) | {p['l']} | {_f(s['l']['mean'], 1)} | "
+                     f"×{s['l']['mean'] / p['l']:.2f} |")
+    L.append("")
+
+    # ---------------------------------------------------------------- materials
+    mat = results.get("materials", {})
+    L.append("## Material table (estimated, not the paper's)\n")
+    L.append("The paper's 40 Gaussian parameters come from figures of Xu, Loeb & Fishel (ICRA 2013) that "
+             "are not available. hapjax's default table is **estimated by fitting both published confusion "
+             "tables at once** under the SPEC's noise model; `hapjax calibrate --out FILE` reruns the fit. "
+             "Values: [`materials.csv`](materials.csv); figure: [Fig. 5 analogue](figures/fig5_gaussians.png).\n")
+    prov = mat.get("provenance") or {}
+    fit = prov.get("fit") if isinstance(prov, dict) else None
+    if fit:
+        L.append("How it was made:\n")
+        L.append("```")
+        for k, v in fit.items():
+            if isinstance(v, (dict, list)):
+                import json
+                v = json.dumps(v)
+            L.append(f"{k}: {v}")
+        L.append("```\n")
+    L.append("![Fig. 5](figures/fig5_gaussians.png)\n")
+
+    # ---------------------------------------------------------------- Table I
+    if conf:
+        L.append("## Table I: confusion tables (λ = 0.5)\n")
+        L.append(f"Counts of {cfg.confusion_trials} trials per true material (rows) and perceived material "
+                 "(columns), as the paper's table; each cell is **ours / paper**. TV: total-variation distance "
+                 f"between our row and the paper's (our rows from {cfg.confusion_stats_trials} trials per material).\n")
+        from hapjax.studies.confusion import paper_confusion
+        paper = (paper_confusion(1), paper_confusion(5))
+        for j, k in enumerate((0, 4)):
+            r, rs = conf[f"table_k{k}"], conf[f"stats_k{k}"]
+            ours = np.asarray(r["counts"])
+            L.append(f"### k = {k} ({1 if k == 0 else 5} sample{'s' if k else ''})\n")
+            L.append("| true \\ perceived | " + " | ".join(f"M{i + 1}" for i in range(10)) + " | TV | recognition (ours / paper) |")
+            L.append("|---" * 13 + "|")
+            for i in range(10):
+                cells = " | ".join(f"{ours[i, c]}/{paper[j][i, c]}" for c in range(10))
+                L.append(f"| M{i + 1} {MATERIAL_NAMES[i]} | {cells} | {_f(rs['row_tv'][i], 3)} | "
+                         f"{_pct(rs['per_material'][i])} / {_pct(paper[j][i, i] / 400)} |")
+            L.append(f"\nMean row TV {_f(rs['mean_tv'], 3)}; average recognition {_pct(rs['recognition'])} "
+                     f"(paper {_pct(conf['paper'][f'k{k}']['recognition'])}).\n")
+            L.append(f"![Table I k={k}](figures/table1_k{k}.png)\n")
+
+    # ---------------------------------------------------------------- noise
+    noise = results.get("noise")
+    if noise:
+        L.append("## Noise-level study (the paper's Fig. 6; its values are lost)\n")
+        L.append(f"Average recognition over the 10 materials, {noise['trials_per_material']} trials per material, "
+                 "with Wilson 95 % intervals. The paper states only the trend: recognition falls with λ and five "
+                 "samples attenuate the fall.\n")
+        L.append("| λ | 1 sample | 5 samples |")
+        L.append("|---|---|---|")
+        by = {(r["noise"], r["samples"]): r for r in noise["rows"]}
+        for lam in noise["levels"]:
+            a, b = by[(lam, 1)], by[(lam, 5)]
+            L.append(f"| {lam} | {_pct(a['recognition'])} [{_pct(a['ci'][0])}, {_pct(a['ci'][1])}] | "
+                     f"{_pct(b['recognition'])} [{_pct(b['ci'][0])}, {_pct(b['ci'][1])}] |")
+        L.append("\n![Fig. 6](figures/fig6_noise.png)\n")
+
+    # ---------------------------------------------------------------- Table II
+    if expl:
+        L.append("## Table II: discontinuity following (λ = 0)\n")
+        L.append(f"First {cfg.table2_trials} trials of the default reading (`{fill}`) in the paper's layout, "
+                 "ours beside the paper's (Γ in cm; Γ/l in cm per touch). The paper's μ/σ rows are as printed "
+                 "(its Γ/l column is rounded to 0.1; Scenario I trial 8 prints 0.4 for 0.04).\n")
+        L.append("| trial | " + " | ".join(f"{n}: l | {n}: Γ | {n}: Γ/l" for n in ("I", "II", "III")) + " |")
+        L.append("|---" * 10 + "|")
+        rows = {n: expl[f"{fill}/{n}"]["table2"] for n in ("I", "II", "III") if f"{fill}/{n}" in expl}
+        for i in range(len(rows["I"])):
+            cells = []
+            for n in ("I", "II", "III"):
+                r = rows[n][i]
+                pl, pg, pr = r.get("paper_l", ""), r.get("paper_gamma", ""), r.get("paper_gamma_per_l", "")
+                cells += [f"{r['l']} ({pl})", f"{r['gamma']} ({pg})", f"{r['gamma_per_l']} ({pr})"]
+            L.append(f"| {rows['I'][i]['row']} | " + " | ".join(cells) + " |")
+        L.append("\nEach cell: ours (paper).\n")
+        L.append(f"### Both readings of unvisited voxels, {cfg.explore_trials} trials per scenario\n")
+        L.append("| scenario | reading | Γ/l μ ± σ (cm) | 95 % CI of μ | l μ ± σ | Γ μ | covered | paper Γ/l | paper l |")
+        L.append("|---|---|---|---|---|---|---|---|---|")
+        for n in ("I", "II", "III"):
+            for f_ in ("nearest", "prior"):
+                e = expl.get(f"{f_}/{n}")
+                if not e:
+                    continue
+                s, p = e["summary"], e["paper"]
+                g = s["gamma_per_l"]
+                L.append(f"| {n} | {f_} | {_f(g['mean'], 3)} ± {_f(g['std'], 3)} | [{_f(g['ci95'][0], 3)}, "
+                         f"{_f(g['ci95'][1], 3)}] | {_f(s['l']['mean'], 1)} ± {_f(s['l']['std'], 1)} | "
+                         f"{_f(s['gamma']['mean'], 1)} | {_pct(s['covered_rate'])} | {p['gamma_per_l']} | {p['l']} |")
+        L.append("")
+        gn = [expl[f"nearest/{n}"]["summary"]["gamma_per_l"]["mean"] for n in ("I", "II", "III") if f"nearest/{n}" in expl]
+        gp = [expl[f"prior/{n}"]["summary"]["gamma_per_l"]["mean"] for n in ("I", "II", "III") if f"prior/{n}" in expl]
+        if gn and gp:
+            L.append("### Which reading is the default, and why\n")
+            L.append(f"The default is **`{fill}`**. Measured here: mean Γ/l over the three scenarios is "
+                     f"{_f(np.mean(gn), 3)} cm with `nearest` (max {_f(max(gn), 3)}) and {_f(np.mean(gp), 3)} cm "
+                     f"with `prior` (max {_f(max(gp), 3)}). The paper claims Γ/l < 1 cm in every scenario; "
+                     f"`nearest` {'meets' if max(gn) < 1 else 'does not meet'} it and `prior` "
+                     f"{'meets' if max(gp) < 1 else 'does not meet'} it. Under `prior` an unvisited voxel "
+                     "has Ω = 0.5, so the frontier between touched and untouched voxels is as salient as the "
+                     "true edge and the path spreads along the frontier.\n")
+        L.append("![Fig. 7 nearest](figures/fig7_scenarios_nearest.png) ![Fig. 7 prior](figures/fig7_scenarios_prior.png)\n")
+
+    L.append("## Model figures\n")
+    L.append("![Fig. 8](figures/fig8_model.png)\n")
+    anim = results.get("animation", {})
+    if anim.get("files"):
+        L.append("One trial per scenario, touch by touch (perceived material, S, U, I and the score):\n")
+        for fn in anim["files"]:
+            L.append(f"![{fn}](figures/{fn})")
+        L.append("")
+
+    L.append("## Departures from the paper's text\n")
+    L.append("| what hapjax does | why | SPEC |")
+    L.append("|---|---|---|")
+    for what, why, lines in DEPARTURES:
+        L.append(f"| {what} | {why} | [{lines}]({SPEC}#{lines}) |")
+    L.append("")
+    L.append("## Configuration of this run\n")
+    L.append("```")
+    for k, v in asdict(cfg).items():
+        L.append(f"{k}: {v}")
+    L.append("```")
+    L.append("\nData behind every table and figure: `data/*.json`, `confusion/`, `noise/`, `explore/`; "
+             "run provenance: `provenance.json`.\n")
+    return "\n".join(L) + "\n"

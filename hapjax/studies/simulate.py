@@ -1,0 +1,224 @@
+"""Exploration studies from Python: run many trials of a scenario, get NumPy results back.
+
+    >>> import hapjax
+    >>> run = hapjax.simulate("II", trials=1000, fill="nearest")
+    >>> run.summary()["gamma_per_l"]["mean"]
+
+The driver chunks the trial axis (memory follows `chunk`, not `trials`); trial t always uses
+`fold_in(fold_in(key(seed), setting), t)`, so results do not depend on the chunk size.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from dataclasses import dataclass
+from importlib import resources
+
+import jax
+import numpy as np
+
+from hapjax.engine.devices import batch_mesh, device_count, padded, replicate, shard_batch
+from hapjax.errors import HapjaxError
+from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys, unflatten
+from hapjax.model.materials import MaterialTable, default_table
+from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.scenarios import Scenario, load_scenario
+
+
+@dataclass
+class ExploreRun:
+    """Results of `simulate`: per-trial arrays (trials,) and, with trace, per-touch (trials, horizon)."""
+
+    scenario: Scenario
+    config: ExploreConfig
+    params: ExploreParams
+    trial_ids: np.ndarray
+    l: np.ndarray
+    gamma: np.ndarray
+    gamma_per_l: np.ndarray
+    covered: np.ndarray
+    path: np.ndarray | None = None     # (trials, horizon, 3) voxel coordinates
+    e: np.ndarray | None = None
+    c: np.ndarray | None = None
+    active: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return len(self.l)
+
+    def summary(self) -> dict:
+        """Mean, std (ddof=1, as Table II) and 95 % interval of the mean of l, Γ, Γ/l; covered rate."""
+        out = {}
+        for k in ("l", "gamma", "gamma_per_l"):
+            x = getattr(self, k).astype(np.float64)
+            sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+            half = 1.96 * sd / np.sqrt(len(x))
+            out[k] = dict(mean=float(np.mean(x)), std=sd, ci95=[float(np.mean(x) - half), float(np.mean(x) + half)])
+        out["covered_rate"] = float(np.mean(self.covered))
+        out["trials"] = self.n
+        return out
+
+    def trials_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["scenario", "trial", "l", "gamma", "gamma_per_l", "covered"])
+        for i in range(self.n):
+            w.writerow([self.scenario.name, int(self.trial_ids[i]), int(self.l[i]),
+                        f"{float(self.gamma[i]):.6g}", f"{float(self.gamma_per_l[i]):.6g}",
+                        int(bool(self.covered[i]))])
+        return buf.getvalue()
+
+    def trace_csv(self) -> str:
+        """`trial,touch,x,y,z,e,c`: every touch's voxel and the texture/compliance it sensed."""
+        if self.path is None:
+            raise HapjaxError("this run kept no trace (simulate(..., trace=True))")
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["trial", "touch", "x", "y", "z", "e", "c"])
+        for i in range(self.n):
+            for j in range(int(self.l[i])):
+                x, y, z = (int(q) for q in self.path[i, j])
+                w.writerow([int(self.trial_ids[i]), j, x, y, z, repr(float(self.e[i, j])), repr(float(self.c[i, j]))])
+        return buf.getvalue()
+
+    def visit_counts(self) -> np.ndarray:
+        """(X, Y, Z) number of touches per voxel over all trials (needs trace)."""
+        if self.path is None:
+            raise HapjaxError("visit counts need a trace (simulate(..., trace=True))")
+        counts = np.zeros(self.scenario.shape, np.int64)
+        m = self.active.astype(bool)
+        p = self.path[m]
+        np.add.at(counts, (p[:, 0], p[:, 1], p[:, 2]), 1)
+        return counts
+
+
+def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable | None = None,
+             params: ExploreParams | None = None, fill: str | None = None, tie: str | None = None,
+             noise: float | None = None, max_touches: int | None = None, seed: int = 0,
+             setting: int = 0, chunk: int = 256, trace: bool = False, kernel: str = "fast",
+             progress: bool = False, first_trial: int = 0, n_devices: int | None = None) -> ExploreRun:
+    """Run `trials` exploration trials of one scenario and one parameter setting.
+
+    Args:
+      scenario: 'I', 'II', 'III', a file path, or a Scenario.
+      trials: number of trials (ids first_trial .. first_trial + trials − 1).
+      table: material table (default: the shipped fitted table).
+      params: traced parameters (default ExploreParams()); `noise`/`max_touches` override fields.
+      fill, tie: readings ('nearest'|'prior', 'first'|'random').
+      seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
+      chunk: trials per compiled batch (memory follows it).
+      trace: keep per-touch voxels and samples.
+      kernel: 'fast' (windowed, proved argmax; default), 'incremental', 'minor' or 'dense'
+        (the reference); all give the same trials touch for touch.
+      progress: tqdm bar on stderr.
+      n_devices: local devices each chunk is sharded over (default: all; the `hapjax` command
+        makes one XLA CPU device per core). A chunk is padded to a multiple of it; the trials do
+        not depend on it.
+
+    Returns:
+      ExploreRun with NumPy arrays.
+    """
+    if trials < 1:
+        raise HapjaxError(f"trials={trials!r} must be ≥ 1")
+    if chunk < 1:
+        raise HapjaxError(f"chunk={chunk!r} must be ≥ 1")
+    n_dev = device_count(n_devices)
+    table = table or default_table()
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, table)
+    # the name is static pytree data: the kernel never reads it, so blank it for the kernel and
+    # let every scenario of one shape share one compile
+    sc_kernel = dataclasses.replace(sc, name="")
+    params = params or ExploreParams()
+    if noise is not None:
+        params = params.replace(noise=float(noise))
+    if max_touches is not None:
+        params = params.replace(max_touches=int(max_touches))
+    horizon = int(params.max_touches)
+    config = ExploreConfig(fill=fill or "nearest", tie=tie or "first", horizon=horizon)
+    ids = np.arange(first_trial, first_trial + trials)
+    parts = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=trials, unit="trial", desc=f"explore {sc.name}", leave=False)
+    # every call has one shape (the last chunk padded), a multiple of the device count
+    size = padded(min(chunk, trials), n_dev)
+    mesh = batch_mesh(n_dev) if n_dev > 1 else None
+    tab, scn = (table, sc_kernel) if mesh is None else replicate((table, sc_kernel), mesh)
+    for lo in range(0, trials, chunk):
+        cid = ids[lo:lo + chunk]
+        n = len(cid)
+        pad = np.concatenate([cid, np.full(size - n, cid[-1])]) if n < size else cid
+        p, keys = broadcast_params(params, len(pad)), trial_keys(seed, pad, setting)
+        if mesh is not None:
+            p, keys = shard_batch((p, keys), mesh)
+        res = run_batch(tab, scn, p, keys, config, trace, kernel, mesh)
+        res = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res)
+        parts.append(res)
+        if bar:
+            bar.update(n)
+    if bar:
+        bar.close()
+    cat = {k: np.concatenate([getattr(p, k) for p in parts]) for k in ("l", "gamma", "gamma_per_l", "covered")}
+    run = ExploreRun(scenario=sc, config=config, params=params, trial_ids=ids, **cat)
+    if trace:
+        path = np.concatenate([p.path for p in parts])
+        run.path = np.asarray(unflatten(path, sc.shape))
+        run.e = np.concatenate([p.e for p in parts])
+        run.c = np.concatenate([p.c for p in parts])
+        run.active = np.concatenate([p.active for p in parts])
+    return run
+
+
+def paper_table2() -> dict[str, dict[str, np.ndarray]]:
+    """The paper's Table II: {scenario: {'l', 'gamma', 'gamma_per_l'}} (10 trials each)."""
+    text = resources.files("hapjax.data").joinpath("paper/exploration_table.csv").read_text()
+    rows = list(csv.DictReader(io.StringIO(text)))
+    out = {}
+    for sc in ("I", "II", "III"):
+        r = [x for x in rows if x["scenario"] == sc]
+        out[sc] = {k: np.array([float(x[k]) for x in r]) for k in ("l", "gamma", "gamma_per_l")}
+    return out
+
+
+#: The paper's Table II μ and σ rows as printed (the printed μ of Γ/l is not the mean of its
+#: printed rows: Scenario I trial 8 prints 0.4 for 0.04, see SPEC "Known slips").
+PAPER_MEANS = {"I": dict(l=31.2, gamma=4.2, gamma_per_l=0.2),
+               "II": dict(l=50.2, gamma=28.6, gamma_per_l=0.6),
+               "III": dict(l=47.2, gamma=10.3, gamma_per_l=0.2)}
+PAPER_STDS = {"I": dict(l=4.5, gamma=5.3, gamma_per_l=0.1),
+              "II": dict(l=5.0, gamma=7.2, gamma_per_l=0.0),
+              "III": dict(l=3.7, gamma=5.9, gamma_per_l=0.1)}
+
+
+def table2_rows(run: ExploreRun, n_rows: int = 10) -> list[dict]:
+    """Table II layout for one scenario: trials 1..n_rows, then μ and σ of those rows and of all
+    trials, each beside the paper's numbers (when the scenario is one of the paper's)."""
+    paper = paper_table2().get(run.scenario.name)
+    rows = []
+    k = min(n_rows, run.n)
+    for i in range(k):
+        r = dict(row=str(i + 1), l=int(run.l[i]), gamma=round(float(run.gamma[i]), 2),
+                 gamma_per_l=round(float(run.gamma_per_l[i]), 3))
+        if paper is not None and i < len(paper["l"]):
+            r.update(paper_l=paper["l"][i], paper_gamma=paper["gamma"][i], paper_gamma_per_l=paper["gamma_per_l"][i])
+        rows.append(r)
+
+    def stat(fn, sel, label, printed):
+        r = dict(row=label)
+        for q in ("l", "gamma", "gamma_per_l"):
+            r[q] = round(float(fn(getattr(run, q)[sel].astype(np.float64))), 3)
+        if paper is not None:
+            for q in ("l", "gamma", "gamma_per_l"):
+                r["paper_" + q] = printed[run.scenario.name][q]
+        return r
+
+    sd = lambda x: np.std(x, ddof=1) if len(x) > 1 else 0.0  # noqa: E731
+    rows.append(stat(np.mean, slice(0, k), f"mu ({k} trials)", PAPER_MEANS))
+    rows.append(stat(sd, slice(0, k), f"sigma ({k} trials)", PAPER_STDS))
+    if run.n > k:
+        rows.append(stat(np.mean, slice(None), f"mu ({run.n} trials)", PAPER_MEANS))
+        rows.append(stat(sd, slice(None), f"sigma ({run.n} trials)", PAPER_STDS))
+    return rows

@@ -1,0 +1,201 @@
+"""YAML studies: several sweeps in one file, each written to its own subfolder, each resumable.
+
+A study file (see `studies/noise.yaml`)::
+
+    out: results/studies/noise  # default output folder (relative to the working directory)
+    seed: 0                     # defaults for every sub-study: seed, trials, chunk, materials,
+    trials: 20                  # scenarios (explore only)
+    studies:
+      recognition:              # subfolder name
+        study: confusion
+        trials: 400
+        settings:               # name: list, "start:stop:num" (quote it), or one value
+          noise: [0, 0.25, 0.5, 1.0]
+          samples: [1, 5]
+      exploration:
+        study: explore
+        scenarios: [I, II, III]
+        settings: {noise: "0:1:5", fill: [nearest, prior]}
+        outputs: [results, trials, plot]
+
+Every sub-study is validated (keys, parameter names, types, ranges, files) and every output
+folder checked before anything is written. The study folder holds `config.yaml` (all sub-study
+configs), `provenance.json` and one run folder per sub-study (`hapjax.engine.runner` layout).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hapjax.errors import HapjaxError
+
+STUDY_FORMAT = "hapjax-study/1"
+TOP_KEYS = ("name", "description", "out", "seed", "trials", "chunk", "materials", "scenarios",
+            "studies")
+SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "trials", "seed",
+            "chunk", "outputs")
+INHERITED = ("seed", "trials", "chunk", "materials", "scenarios")
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def _loader():
+    """A SafeLoader that reads `1:2:5` as a string, not as a YAML 1.1 base-60 number."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.yaml_implicit_resolvers = {
+        ch: [(tag, re.compile(r"(?!.*:)(?:" + rx.pattern + ")", rx.flags)
+              if tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") else rx)
+             for tag, rx in lst]
+        for ch, lst in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    return Loader
+
+
+def read_yaml(path) -> dict:
+    """Parse a study file; unreadable files and YAML errors become one-line HapjaxErrors."""
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise HapjaxError(f"study file {str(p)!r}: cannot be read ({e.strerror})") from None
+    try:
+        doc = yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as e:
+        msg = " ".join(str(e).split())
+        raise HapjaxError(f"study file {str(p)!r}: unreadable YAML ({msg})") from None
+    if not isinstance(doc, dict):
+        raise HapjaxError(f"study file {str(p)!r}: must be a mapping with keys {', '.join(TOP_KEYS)}")
+    return doc
+
+
+@dataclass
+class SubStudy:
+    name: str
+    spec: object          # SweepSpec
+    chunk: int | None
+
+
+@dataclass
+class Study:
+    source: str
+    name: str
+    out: str | None
+    subs: list
+
+
+def _check_keys(doc: dict, allowed, where: str) -> None:
+    for k in doc:
+        if k not in allowed:
+            raise HapjaxError(f"{where}: unknown key {k!r} (allowed: {', '.join(allowed)})")
+
+
+def parse_study(doc: dict, source: str = "study") -> Study:
+    """Validate a parsed study document into sweep specs (no files read, nothing written)."""
+    from hapjax.studies.sweep import check_int, make_spec
+
+    _check_keys(doc, TOP_KEYS, source)
+    subs_doc = doc.get("studies")
+    if not isinstance(subs_doc, dict) or not subs_doc:
+        raise HapjaxError(f"{source}: 'studies' must be a non-empty mapping of name -> sub-study")
+    subs = []
+    for name, sub in subs_doc.items():
+        where = f"{source}: studies.{name}"
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise HapjaxError(f"{source}: sub-study name {name!r} must be letters, digits, '_', '.', "
+                              "'-' (it names a folder)")
+        if not isinstance(sub, dict):
+            raise HapjaxError(f"{where}: must be a mapping with keys {', '.join(SUB_KEYS)}")
+        _check_keys(sub, SUB_KEYS, where)
+        if "study" not in sub:
+            raise HapjaxError(f"{where}: missing key 'study' (allowed: explore, confusion)")
+        kw = {k: sub.get(k, doc.get(k)) for k in INHERITED}
+        if sub["study"] == "confusion" and "scenarios" not in sub:
+            kw["scenarios"] = None
+        if kw["trials"] is None:
+            raise HapjaxError(f"{where}: missing key 'trials' (here or at the top of the file)")
+        settings = sub.get("settings") or {}
+        if not isinstance(settings, dict):
+            raise HapjaxError(f"{where}: 'settings' must be a mapping of parameter -> values")
+        outputs = sub.get("outputs")
+        if outputs is not None and not isinstance(outputs, list):
+            raise HapjaxError(f"{where}: outputs={outputs!r} must be a list (results, trials, plot)")
+        try:
+            spec = make_spec(sub["study"], kw["trials"], list(settings.items()),
+                             scenarios=kw["scenarios"], materials=kw["materials"],
+                             seed=0 if kw["seed"] is None else kw["seed"], outputs=outputs)
+            chunk = None if kw["chunk"] is None else check_int("chunk", kw["chunk"], 1)
+        except HapjaxError as e:
+            raise HapjaxError(f"{where}: {e}") from None
+        subs.append(SubStudy(name=name, spec=spec, chunk=chunk))
+    out = doc.get("out")
+    if out is not None and not isinstance(out, str):
+        raise HapjaxError(f"{source}: out={out!r} must be a folder path")
+    return Study(source=source, name=str(doc.get("name", Path(source).stem)), out=out, subs=subs)
+
+
+def load_study(path) -> Study:
+    return parse_study(read_yaml(path), str(path))
+
+
+def prepare_study(study: Study, out=None, overwrite: bool = False):
+    """Plan every sub-study and check every folder, writing nothing.
+
+    Returns:
+      (top store, [(sub-study, plan, store), ...]).
+    """
+    from hapjax.engine.runner import ChunkStore, process_info
+    from hapjax.studies.sweep import plan_sweep
+
+    out = out if out is not None else study.out
+    if out is None:
+        raise HapjaxError(f"{study.source}: no output folder: give --out or 'out:' in the file")
+    out = Path(out)
+    plans = []
+    for sub in study.subs:
+        try:
+            plans.append((sub, plan_sweep(sub.spec, sub.chunk)))
+        except HapjaxError as e:
+            raise HapjaxError(f"{study.source}: studies.{sub.name}: {e}") from None
+    import hapjax
+
+    config = {"format": STUDY_FORMAT, "hapjax": hapjax.__version__, "name": study.name,
+              "studies": {sub.name: plan.config for sub, plan in plans}}
+    pi, pc = process_info()
+    top = ChunkStore(out, config, n_chunks=0, process_index=pi, process_count=pc)
+    top.check(overwrite)
+    runs = []
+    for sub, plan in plans:
+        store = ChunkStore(out / sub.name, plan.config, n_chunks=len(plan.chunks),
+                           chunk_size=plan.chunk, process_index=pi, process_count=pc)
+        store.check(overwrite)
+        runs.append((sub, plan, store))
+    return top, runs
+
+
+def run_study(path, out=None, quiet: bool = False, overwrite: bool = False) -> Path:
+    """Validate, run (or resume) every sub-study of a study file; returns the study folder."""
+    from hapjax.engine import runner
+    from hapjax.studies.sweep import execute
+
+    t0 = time.time()
+    study = load_study(path)
+    top, runs = prepare_study(study, out, overwrite)
+    top.prepare(overwrite)
+    walls = {}
+    for sub, plan, store in runs:
+        t1 = time.time()
+        execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name)
+        walls[sub.name] = round(time.time() - t1, 3)
+    if top.process_index == 0:
+        runner.write_provenance(top.out, runner.provenance(
+            top.hash, None, time.time() - t0,
+            {"study_file": str(path), "sub_wall_time_s": walls,
+             "sub_seeds": {sub.name: plan.spec.seed for sub, plan, _ in runs}}))
+    return top.out

@@ -1,0 +1,60 @@
+"""Sweeps: the Cartesian product of parameter values, run as one traced batch axis in chunks.
+
+A sweep is a `SweepSpec` (study, scenarios, trials, seed, and the values of each swept name).
+`plan_sweep` validates it completely — names, types, ranges, files — before anything is written,
+and lays it out:
+
+- **Settings.** The product is taken over the scenarios first (explore only), then over the
+  swept names in the order given, the last one fastest (`itertools.product` order). Setting `s`
+  is the index in that product; names not swept keep their defaults (`PARAMS`; the confusion
+  study's λ defaults to 0.5 as in the paper's Table I).
+- **Keys.** Explore: trial `t` of setting `s` uses `trial_keys(seed, [t], s)`, i.e.
+  `fold_in(fold_in(key(seed), s), t)`. Confusion: `fold_in(fold_in(fold_in(key(seed), s), m), t)`
+  for true material `m` (0-based). Keys depend on nothing else, so results do not depend on
+  `--chunk`, the device count or resumption.
+- **Groups.** Numeric parameters are traced: every numeric value × trial of a group is one item
+  of a flat batch axis of `ExploreParams` leaves and keys. Static choices split the settings into
+  groups, one compile each: explore groups by (scenario, fill, tie) — the scenario because
+  `run_batch` takes one scenario (same-shape scenarios reuse the compile) — and every group
+  shares one horizon, the largest `max_touches` of the sweep (`max_touches` itself stays traced:
+  a trial stops at its own value). Confusion has one group, compiled for the largest `samples`
+  of the sweep; a setting with fewer samples reports the first decisions of its trials, which do
+  not depend on the number drawn after them.
+- **Chunks.** Each group's items (setting-major, then material for confusion, then trial) are
+  cut into chunks of `--chunk` items (fewer if the largest group is smaller). Every chunk is
+  padded to one shape — a multiple of the local device count — sharded over a 1-D
+  `Mesh(jax.local_devices(), ('batch',))`, run, and the padding dropped: one compile per group
+  shape, the same numbers whatever the chunking.
+
+`run_sweep` runs the chunks through `hapjax.engine.runner` (atomic chunk files, manifest, resume) and
+streams the outputs setting by setting, so memory follows the chunk, not the trial count:
+
+- `results.csv`, one row per setting: `setting`, `scenario` (explore), the swept names, `trials`,
+  then for explore `{gamma_per_l,gamma,l}_{mean,std,lo,hi}` (lo/hi: 95 % Student-t interval of
+  the mean; std and interval empty for one trial) and `covered_{rate,lo,hi}` (95 % Wilson);
+  for confusion `samples`, `decisions` (trials × materials), `rate`, `rate_lo`, `rate_hi` after
+  the setting's `samples`, and `rate_k`, `rate_k_lo`, `rate_k_hi` after k = 1 … samples
+  (average recognition rate over all materials, Wilson intervals; empty beyond `samples`).
+- `trials/setting_{s:04d}.csv`: explore `scenario,trial,l,gamma,gamma_per_l,covered`;
+  confusion `material,trial,decided_1,…` (1-based material numbers).
+- `line.png` or `heatmap.png` (`hapjax.io.plots.sweep`).
+"""
+
+# The package's API: what a sweep is (spec), its layout (plan), running it (run), its files
+# (outputs).
+
+from hapjax.studies.sweep.spec import (  # noqa: F401
+    STUDIES, OUTPUTS, STUDY_DEFAULTS, DEFAULT_CHUNKS, DEFAULT_CHUNK, MAX_SEED, SWEEP_FORMAT,
+    EXPLORE_FIELDS, EXPLORE_COLUMNS, Z95, SETTING_ORDER, KEY_RULE, study_params, default_value,
+    check_study, param_for, parse_values, parse_set, check_int, SweepSpec, make_spec, list_params,
+)
+from hapjax.studies.sweep.plan import (  # noqa: F401
+    Group, Plan, plan_sweep,
+)
+from hapjax.studies.sweep.run import (  # noqa: F401
+    _keys2, _keys3, Executor, prepare_sweep, execute, run_sweep,
+)
+from hapjax.studies.sweep.outputs import (  # noqa: F401
+    Moments, wilson, fmt, setting_segments, value_columns, explore_header, confusion_header,
+    trial_header, write_outputs,
+)

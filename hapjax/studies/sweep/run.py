@@ -1,0 +1,159 @@
+"""Running a sweep: chunks through the compiled kernels on the local devices, resume and provenance."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hapjax.engine.devices import batch_mesh, replicate, shard_batch
+from hapjax.model.params import ExploreParams
+from hapjax.studies.sweep.outputs import write_outputs
+from hapjax.studies.sweep.plan import Plan, plan_sweep
+from hapjax.studies.sweep.spec import DEFAULT_CHUNK, EXPLORE_FIELDS, SweepSpec
+
+# ============================================================================ compute
+
+def _keys2(seed: int, a: np.ndarray, b: np.ndarray):
+    """(B,) keys fold_in(fold_in(key(seed), a), b)."""
+    import jax
+    import jax.numpy as jnp
+
+    return _folds()[0](jax.random.key(seed), jnp.asarray(a, jnp.uint32), jnp.asarray(b, jnp.uint32))
+
+
+def _keys3(seed: int, a, b, c):
+    """(B,) keys fold_in(fold_in(fold_in(key(seed), a), b), c)."""
+    import jax
+    import jax.numpy as jnp
+
+    return _folds()[1](jax.random.key(seed), jnp.asarray(a, jnp.uint32), jnp.asarray(b, jnp.uint32),
+                  jnp.asarray(c, jnp.uint32))
+
+
+@functools.cache
+def _folds():
+    """Jitted batched fold_in chains, built on first use."""
+    import jax
+
+    f = jax.random.fold_in
+    fold2 = jax.jit(jax.vmap(lambda k, a, b: f(f(k, a), b), in_axes=(None, 0, 0)))
+    fold3 = jax.jit(jax.vmap(lambda k, a, b, c: f(f(f(k, a), b), c), in_axes=(None, 0, 0, 0)))
+    return fold2, fold3
+
+
+class Executor:
+    """Runs chunks of a plan on the local devices (one compile per group shape)."""
+
+    def __init__(self, plan: Plan):
+        self.plan = plan
+        self.mesh = batch_mesh(plan.n_devices)
+        self.table = replicate(plan.table, self.mesh)
+        # `Scenario.name` is static pytree data: blank it so same-shape scenarios share a compile
+        self.scenarios = [replicate(dataclasses.replace(s, name=""), self.mesh)
+                          for s in plan.scenarios]
+
+    def items(self, i: int):
+        """Setting, material and trial of every item of chunk i, padded to the device shape."""
+        p = self.plan
+        g, lo, hi = p.chunks[i]
+        j = np.arange(lo, hi, dtype=np.int64)
+        j = np.concatenate([j, np.full(p.pad - len(j), j[-1])])   # padding repeats the last item
+        sid = p.groups[g].settings[j // p.per_setting]
+        within = j % p.per_setting
+        return g, hi - lo, sid, within // p.spec.trials, within % p.spec.trials
+
+    def __call__(self, i: int) -> dict:
+        return (self._explore if self.plan.spec.study == "explore" else self._confusion)(i)
+
+    def _explore(self, i: int) -> dict:
+        import jax.numpy as jnp
+
+        from hapjax.engine import kernels as explore
+        from hapjax.model.params import ExploreConfig
+
+        p = self.plan
+        g, n, sid, _, t = self.items(i)
+        sc, fill, tie = p.groups[g].key
+        params = ExploreParams(**{f: jnp.asarray(p.values[f][sid]) for f in EXPLORE_FIELDS})
+        keys = _keys2(p.spec.seed, sid, t)
+        params, keys = shard_batch((params, keys), self.mesh)
+        res = explore.run_batch(self.table, self.scenarios[sc], params, keys,
+                                config=ExploreConfig(fill=fill, tie=tie, horizon=p.horizon),
+                                mesh=self.mesh)
+        return {"l": np.asarray(res.l, np.int32)[:n],
+                "gamma": np.asarray(res.gamma, np.float32)[:n],
+                "gamma_per_l": np.asarray(res.gamma_per_l, np.float32)[:n],
+                "covered": np.asarray(res.covered, np.bool_)[:n]}
+
+    def _confusion(self, i: int) -> dict:
+        import jax.numpy as jnp
+
+        from hapjax.engine import classify
+
+        p = self.plan
+        _, n, sid, m, t = self.items(i)
+        noise = jnp.asarray(p.values["noise"][sid])
+        mats = jnp.asarray(m, jnp.int32)
+        keys = _keys3(p.spec.seed, sid, m, t)
+        mats, noise, keys = shard_batch((mats, noise, keys), self.mesh)
+        dec = classify.classify_batch(self.table, mats, noise, keys, p.n_samples)
+        return {"decided": np.asarray(dec, np.int32)[:n]}
+
+
+
+# ============================================================================ run
+
+def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overwrite: bool = False,
+                  n_devices: int | None = None):
+    """Plan a sweep (`plan_sweep`) and check its output folder, writing nothing.
+
+    Returns:
+      (plan, store) ready for `execute`.
+    """
+    from hapjax.engine.runner import ChunkStore, process_info
+
+    plan = plan_sweep(spec, chunk, n_devices)
+    pi, pc = process_info()
+    store = ChunkStore(Path(out), plan.config, n_chunks=len(plan.chunks), chunk_size=plan.chunk,
+                       process_index=pi, process_count=pc)
+    store.check(overwrite)
+    return plan, store
+
+
+def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
+            desc: str | None = None) -> Path:
+    """Run the pending chunks, then write results, trials, plots and provenance."""
+    from hapjax.engine import runner
+
+    t0 = time.time()
+    store.prepare(overwrite)
+    if store.pending():
+        runner.run_chunks(store, Executor(plan), plan.chunk_size, progress=not quiet, desc=desc)
+    store.sync()
+    out = store.out
+    if store.process_index == 0:
+        rows = write_outputs(plan, store, out)
+        if "plot" in plan.spec.outputs:
+            from hapjax.io.plots.sweep import plot_sweep
+
+            plot_sweep(plan, rows, out)
+        runner.write_provenance(out, runner.provenance(
+            store.hash, plan.spec.seed, time.time() - t0,
+            {"chunk": plan.chunk, "chunk_shape": plan.pad, "chunks": len(plan.chunks),
+             "groups": len(plan.groups)}))
+    return out
+
+
+def run_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, quiet: bool = False,
+              overwrite: bool = False, n_devices: int | None = None) -> Path:
+    """Validate, run (or resume) and write one sweep into folder `out`, each chunk sharded over
+    `n_devices` local devices (default: all; the files do not depend on it)."""
+    plan, store = prepare_sweep(spec, out, chunk, overwrite, n_devices)
+    return execute(plan, store, overwrite=overwrite, quiet=quiet)
+
+
+

@@ -1,0 +1,229 @@
+"""What a sweep is: the swept names and their values, parsed and checked (`SweepSpec`, `make_spec`)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+from typing import Iterable
+
+import numpy as np
+
+from hapjax.errors import HapjaxError
+from hapjax.model.params import PARAMS, ExploreParams, Param
+
+
+STUDIES = ("explore", "confusion")
+OUTPUTS = ("results", "trials", "plot")
+STUDY_DEFAULTS = {"confusion": {"noise": 0.5}}
+#: Items per chunk by study: an exploration trial holds O(voxels × materials) state, a
+#: confusion trial a few numbers (hapjax.studies.confusion measured 2^15…2^17 as the sweet spot).
+DEFAULT_CHUNKS = {"explore": 512, "confusion": 1 << 16}
+DEFAULT_CHUNK = None    # None: the study's default
+MAX_SEED = 2**31 - 1
+SWEEP_FORMAT = "hapjax-sweep/1"
+EXPLORE_FIELDS = tuple(f.name for f in fields(ExploreParams))
+EXPLORE_COLUMNS = ("scenario", "trial", "l", "gamma", "gamma_per_l", "covered")
+Z95 = 1.959963984540054
+
+SETTING_ORDER = ("scenario (explore only), then the swept names in the order given; "
+                 "the last name varies fastest (itertools.product)")
+KEY_RULE = {"explore": "fold_in(fold_in(key(seed), setting), trial)",
+            "confusion": "fold_in(fold_in(fold_in(key(seed), setting), material), trial)"}
+
+
+# ============================================================================ parsing
+
+def study_params(study: str) -> list[str]:
+    """Names `study` accepts, in registry order."""
+    return [n for n, p in PARAMS.items() if study in p.studies]
+
+
+def default_value(name: str, study: str):
+    return STUDY_DEFAULTS.get(study, {}).get(name, PARAMS[name].default)
+
+
+def check_study(study) -> str:
+    if study not in STUDIES:
+        raise HapjaxError(f"study={study!r} is not a study (allowed: {', '.join(STUDIES)})")
+    return study
+
+
+def param_for(name, study: str) -> Param:
+    """The registry entry of `name`, checked to apply to `study`."""
+    if name not in PARAMS:
+        raise HapjaxError(f"unknown parameter {name!r} (allowed: {', '.join(PARAMS)}; "
+                          "see `hapjax sweep --list-params`)")
+    p = PARAMS[name]
+    if study not in p.studies:
+        raise HapjaxError(f"parameter {name!r} does not apply to the {study} study "
+                          f"(allowed for {study}: {', '.join(study_params(study))})")
+    return p
+
+
+def _tidy(v: float) -> float:
+    """Round a computed float to 12 significant digits (0.30000000000000004 -> 0.3)."""
+    return float(f"{v:.12g}")
+
+
+def parse_values(name: str, raw, study: str) -> tuple:
+    """Values of one swept name: a list `a,b,c`, a range `start:stop:num` or a YAML list/scalar.
+
+    `start:stop:num` is an inclusive linspace of `num` values (rounded to integers for integer
+    parameters). Every value is type- and range-checked by `Param.parse`.
+
+    Raises:
+      HapjaxError naming the key, the value and what is allowed.
+    """
+    p = param_for(name, study)
+    if isinstance(raw, (list, tuple)):
+        items = list(raw)
+        if any(isinstance(x, (list, tuple, dict)) for x in items):
+            raise HapjaxError(f"{name}={raw!r}: values must be scalars (allowed: {p.allowed()})")
+    elif isinstance(raw, str) and ":" in raw:
+        if p.kind == "choice":
+            raise HapjaxError(f"{name}={raw!r}: a range start:stop:num needs a numeric parameter "
+                              f"(allowed: {p.allowed()})")
+        parts = raw.split(":")
+        if len(parts) != 3:
+            raise HapjaxError(f"{name}={raw!r}: a range is start:stop:num (e.g. 0:1:5)")
+        start, stop = (p.parse(x) for x in parts[:2])
+        try:
+            num = int(parts[2])
+        except ValueError:
+            num = 0
+        if num < 1 or str(num) != parts[2].strip():
+            raise HapjaxError(f"{name}={raw!r}: num={parts[2]!r} in start:stop:num must be an "
+                              "integer ≥ 1")
+        grid = np.linspace(float(start), float(stop), num)
+        items = [int(round(v)) for v in grid] if p.kind == "int" else [_tidy(v) for v in grid]
+    elif isinstance(raw, str):
+        items = [x.strip() for x in raw.split(",")]
+    else:
+        items = [raw]
+    if not items or any(isinstance(x, str) and not x for x in items):
+        raise HapjaxError(f"{name}={raw!r}: empty value (allowed: {p.allowed()})")
+    vals = []
+    for x in items:
+        if isinstance(x, bool):
+            raise HapjaxError(f"{name}={x!r} is not {'a choice' if p.kind == 'choice' else 'a number'} "
+                              f"(allowed: {p.allowed()})")
+        v = p.parse(x)
+        if v in vals:
+            raise HapjaxError(f"{name}={raw!r}: value {v!r} is given twice")
+        vals.append(v)
+    return tuple(vals)
+
+
+def parse_set(text: str) -> tuple[str, str]:
+    """`NAME=VALUES` of a --set option."""
+    name, sep, raw = str(text).partition("=")
+    if not sep or not name.strip():
+        raise HapjaxError(f"--set {text!r} must be NAME=v1,v2,… or NAME=start:stop:num")
+    return name.strip(), raw.strip()
+
+
+def check_int(key: str, raw, low: int, high: int | None = None) -> int:
+    """An integer option (trials, seed, chunk) checked against [low, high]."""
+    if isinstance(raw, bool):
+        raw = "bool"
+    try:
+        f = float(raw)
+        if not f.is_integer():
+            raise ValueError
+        v = int(f)
+    except (TypeError, ValueError, OverflowError):
+        raise HapjaxError(f"{key}={raw!r} is not an integer (allowed: an integer ≥ {low}"
+                          f"{'' if high is None else f' and ≤ {high}'})") from None
+    if v < low or (high is not None and v > high):
+        raise HapjaxError(f"{key}={raw!r} is out of range (allowed: an integer ≥ {low}"
+                          f"{'' if high is None else f' and ≤ {high}'})")
+    return v
+
+
+# ============================================================================ spec
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep (no files read yet).
+
+    Attributes:
+      study: 'explore' or 'confusion'.
+      trials: trials per setting (confusion: per true material).
+      axes: ((name, values), ...) in product order.
+      scenarios: scenario specs (built-in name or file), explore only.
+      materials: material table file or None for the shipped table.
+      seed: base seed of every key.
+      outputs: which of 'results', 'trials', 'plot' to write (results always).
+      horizon: scan length; None for the largest max_touches of the sweep.
+    """
+
+    study: str
+    trials: int
+    axes: tuple = ()
+    scenarios: tuple = ("I",)
+    materials: str | None = None
+    seed: int = 0
+    outputs: tuple = OUTPUTS
+    horizon: int | None = None
+
+
+def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=None,
+              materials=None, seed=0, outputs=None, horizon=None) -> SweepSpec:
+    """Validate every field of a sweep and build its spec.
+
+    Args:
+      sets: (name, raw values) pairs, e.g. from `--set NAME=...` or a YAML mapping.
+      scenarios: list of scenario specs (explore; default ['I']); must be None for confusion.
+    """
+    study = check_study(study)
+    trials = check_int("trials", trials, 1)
+    seed = check_int("seed", seed, 0, MAX_SEED)
+    axes, seen = [], set()
+    for name, raw in sets:
+        if name in seen:
+            raise HapjaxError(f"parameter {name!r} is set twice (give all its values in one --set)")
+        seen.add(name)
+        axes.append((name, parse_values(name, raw, study)))
+    if study == "confusion":
+        if scenarios:
+            raise HapjaxError(f"scenario={list(scenarios)!r}: the confusion study takes no scenario "
+                              "(allowed only with study explore)")
+        scenarios = ()
+    else:
+        if scenarios is None:
+            scenarios = ["I"]
+        if isinstance(scenarios, str):
+            scenarios = [s.strip() for s in scenarios.split(",")]
+        if not scenarios or any(not isinstance(s, str) or not s for s in scenarios):
+            raise HapjaxError(f"scenarios={scenarios!r} must be a list of I, II, III or scenario files")
+        if len(set(scenarios)) != len(scenarios):
+            raise HapjaxError(f"scenarios={list(scenarios)!r}: a scenario is given twice")
+    if materials is not None and not isinstance(materials, (str, os.PathLike)):
+        raise HapjaxError(f"materials={materials!r} must be a file path")
+    outputs = tuple(OUTPUTS if outputs is None else outputs)
+    bad = [o for o in outputs if o not in OUTPUTS]
+    if bad:
+        raise HapjaxError(f"outputs={list(outputs)!r}: {bad[0]!r} is not an output "
+                          f"(allowed: {', '.join(OUTPUTS)})")
+    if horizon is not None:
+        horizon = check_int("horizon", horizon, 1, int(PARAMS["max_touches"].high))
+    return SweepSpec(study=study, trials=trials, axes=tuple(axes), scenarios=tuple(scenarios),
+                     materials=None if materials is None else str(materials), seed=seed,
+                     outputs=tuple(o for o in OUTPUTS if o in outputs or o == "results"),
+                     horizon=horizon)
+
+
+
+def list_params() -> str:
+    """The table printed by `hapjax sweep --list-params`."""
+    rows = [("name", "default", "allowed", "studies", "kind", "meaning")]
+    for n, p in PARAMS.items():
+        d = p.default
+        if "confusion" in p.studies and n in STUDY_DEFAULTS["confusion"]:
+            d = f"{p.default} (confusion: {STUDY_DEFAULTS['confusion'][n]})"
+        kind = "static" if not p.traced else "traced"
+        rows.append((n, str(d), p.allowed(), ",".join(p.studies), kind, p.doc))
+    w = [max(len(r[i]) for r in rows) for i in range(5)]
+    lines = ["  ".join(r[i].ljust(w[i]) for i in range(5)) + "  " + r[5] for r in rows]
+    return "\n".join(x.rstrip() for x in lines) + "\n"
+
