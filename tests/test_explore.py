@@ -351,17 +351,3 @@ def test_paper_claim_gamma_per_l_below_1cm(paper_runs, scenarios, name, record_p
     record_property("paper_claim", msg)
     print(msg)
     assert s["gamma_per_l"]["mean"] < 1.0, msg
-
-
-@pytest.mark.parametrize("fill", ["nearest", "prior"])
-def test_minor_kernel_equals_fast(runs, fill):
-    """The batch-minor kernel (trials on the vector axis) gives the fast kernel's traces touch for
-    touch (Scenario III, the same trials and touch limit as the kernel tests above)."""
-    fast = runs.get("III", fill, "fast")
-    minor = runs.get("III", fill, "minor")
-    np.testing.assert_array_equal(minor.l, fast.l)
-    np.testing.assert_array_equal(minor.gamma, fast.gamma)
-    np.testing.assert_array_equal(minor.covered, fast.covered)
-    act = fast.active.astype(bool)
-    np.testing.assert_array_equal(minor.active.astype(bool), act)
-    np.testing.assert_array_equal(np.where(act[..., None], minor.path, 0), np.where(act[..., None], fast.path, 0))

@@ -133,10 +133,10 @@ def test_block_saliency_is_the_map_saliency():
     rng = np.random.default_rng(0)
     for shape in [(9, 11, 1), (6, 7, 5)]:
         om = jnp.asarray(np.round(rng.random(shape) * 2**20) / 2**20, jnp.float32)
-        full = np.asarray(ex.tar.saliency(om))
+        full = np.asarray(tar.saliency(om))
         padded = jnp.pad(om, 1, mode="edge")
-        blk = np.asarray(ex.tar.saliency_of_padded(padded[:, :, 1], 2)[:, :, None] if shape[2] == 1
-                         else ex.tar.saliency_of_padded(padded, 3))
+        blk = np.asarray(tar.saliency_of_padded(padded[:, :, 1], 2)[:, :, None] if shape[2] == 1
+                         else tar.saliency_of_padded(padded, 3))
         np.testing.assert_array_equal(blk, full)
 
 

@@ -289,8 +289,47 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def write(rows: list[dict], out_dir: Path) -> list[Path]:
-    """Append rows to OUT/suite.csv (header if new) and draw OUT/throughput.png from this run."""
+def bench_markdown(rows: list[dict], command: str) -> str:
+    """BENCH.md: this run's table (rate, compile, ratios) with the machine, jax, date and command."""
+    m = rows[0]
+    cpu = _cpu_model()
+    lines = [
+        "# hapjax bench", "",
+        f"Written by `{command}` on {m['timestamp'][:10]} ({m['timestamp']}). Every row is a median of "
+        f"{m['repeats']} interleaved repeats in this one run; compile is cold (`lower().compile()`, "
+        "tracing included, persistent cache off).", "",
+        f"Machine: {cpu}, {m['cpus']} CPUs, load average {m['load_avg_1min']} at the end; "
+        f"jax {m['jax']} ({m['backend']}, {m['devices']} device{'s' if m['devices'] != 1 else ''}).", "",
+    ]
+    for study, unit in (("explore", "touches/s"), ("perception", "classified samples/s")):
+        rs = [r for r in rows if r["study"] == study]
+        if not rs:
+            continue
+        what = (f"Exploration, Scenario {rs[0]['scenario']}, `{rs[0]['fill']}`" if study == "explore"
+                else "Perception, 5 samples a trial, λ = 0.5")
+        lines += [f"## {what}", "", f"| kernel | batch | {unit} | compile s | × NumPy | × dense | peak MB |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        for r in rs:
+            lines.append(f"| {r['kernel']} | {r['batch']} | {r['per_s']:,.0f} | {r['compile_s']:.2f} | "
+                         f"{r['over_numpy'] or '—'} | {r['over_dense'] or '—'} | {r['peak_rss_mb']:.0f} |")
+        lines.append("")
+    lines += ["All runs, appended: `suite.csv`; this run's plot: `throughput.png`.", ""]
+    return "\n".join(lines)
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def write(rows: list[dict], out_dir: Path, command: str = "hapjax bench") -> list[Path]:
+    """Append rows to OUT/suite.csv (header if new), write OUT/BENCH.md and draw OUT/throughput.png
+    from this run."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     f = out_dir / "suite.csv"
@@ -300,9 +339,11 @@ def write(rows: list[dict], out_dir: Path) -> list[Path]:
         if new:
             w.writeheader()
         w.writerows(rows)
+    md = out_dir / "BENCH.md"
+    md.write_text(bench_markdown(rows, command))
     png = out_dir / "throughput.png"
     plot(rows, png)
-    return [f, png]
+    return [f, md, png]
 
 
 def plot(rows: list[dict], path: Path) -> None:

@@ -110,7 +110,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
       chunk: trials per compiled batch (memory follows it).
       trace: keep per-touch voxels and samples.
-      kernel: 'fast' (windowed, proved argmax; default), 'incremental', 'minor' or 'dense'
+      kernel: 'fast' (windowed, proved argmax; default), 'incremental' or 'dense'
         (the reference); all give the same trials touch for touch.
       progress: tqdm bar on stderr.
       n_devices: local devices each chunk is sharded over (default: all; the `hapjax` command

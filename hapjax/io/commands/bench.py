@@ -45,9 +45,9 @@ def run(args):
     if args.repeats < 3:
         raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")
     kernels = [k.strip() for k in args.kernels.split(",") if k.strip()]
-    bad = [k for k in kernels if k not in ("fast", "incremental", "minor")]
+    bad = [k for k in kernels if k not in ("fast", "incremental")]
     if bad:
-        raise HapjaxError(f"--kernels: {', '.join(bad)} not allowed (allowed: fast, incremental, minor)")
+        raise HapjaxError(f"--kernels: {', '.join(bad)} not allowed (allowed: fast, incremental)")
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
     if args.what in ("explore", "both"):
@@ -56,6 +56,7 @@ def run(args):
     if args.what in ("perception", "both"):
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))
-    for f in bench.write(rows, Path(args.out)):
+    command = "hapjax " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hapjax") else "hapjax bench"
+    for f in bench.write(rows, Path(args.out), command):
         print(f"wrote {f}")
     return 0

@@ -1,0 +1,101 @@
+"""The dense reference kernel: every π_tar map recomputed from the accumulated log-likelihoods and
+the path at every touch. Slow (a V × V distance matrix per touch) and plain: the kernels-agree
+tests hold every other kernel to it, and the animation replays trials through `dense_maps`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+
+from hapjax.engine.kernels.common import (
+    TrialResult,
+    _finish,
+    _select,
+    _touch_common,
+    flat_index,
+    unflatten,
+)
+from hapjax.model import perception as per
+from hapjax.model import target as tar
+from hapjax.model.materials import MaterialTable
+from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.scenarios import Scenario
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class DenseState:
+    """The carry of one dense trial: the evidence and the path, nothing derived."""
+
+    loglik: jax.Array      # (V, N) accumulated log-likelihoods
+    visit_time: jax.Array  # (V,) first-visit touch, int32 max while unvisited
+    covered: jax.Array
+    n_cov: jax.Array
+    l: jax.Array
+    gamma: jax.Array
+    done: jax.Array
+    target: jax.Array
+
+
+def dense_maps(table, scenario, params, loglik, visit_time, last, config):
+    """Every π_tar map recomputed from scratch (reference): returns (I, U, Ω_fill, S, score), flat.
+
+    Args:
+      loglik: (V, N) accumulated log-likelihoods; visit_time: (V,) first-visit step, or a large
+        number for unvisited voxels; last: flat index of ô.
+    """
+    shape = scenario.shape
+    a, b = scenario.task[0], scenario.task[1]
+    visited = visit_time < jnp.iinfo(jnp.int32).max
+    lp = per.normalize(loglik)
+    U = jnp.where(visited, tar.uncertainty(lp), 1.0)
+    Om = jnp.where(visited, tar.omega(lp, a, b), 0.5)
+    coords = unflatten(jnp.arange(loglik.shape[0]), shape).astype(jnp.float32)
+    if config.fill == "nearest":
+        diff = coords[:, None, :] - coords[None, :, :]
+        d2 = jnp.sum(diff * diff, axis=-1)                         # (V, V)
+        d2 = jnp.where(visited[None, :], d2, jnp.inf)
+        best = jnp.min(d2, axis=1, keepdims=True)
+        # among equidistant visited voxels, the earliest visited
+        t = jnp.where(d2 == best, visit_time[None, :], jnp.iinfo(jnp.int32).max)
+        src = jnp.argmin(t, axis=1)
+        Om_fill = Om[src]
+    else:
+        Om_fill = Om
+    S = tar.saliency(Om_fill.reshape(shape)).reshape(-1)
+    lastc = coords[last]
+    dv = coords - lastc
+    d = jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape)
+    I = tar.inhibition(d, params.alpha, params.beta)
+    return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
+
+
+def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: jax.Array,
+                config: ExploreConfig = ExploreConfig(), trace: bool = False) -> TrialResult:
+    """The same trial as `trial`, recomputing every map densely at every touch (reference kernel)."""
+    shape = scenario.shape
+    V, N = scenario.materials.size, table.n
+    big = jnp.iinfo(jnp.int32).max
+    init = DenseState(loglik=jnp.zeros((V, N), jnp.float32), visit_time=jnp.full((V,), big, jnp.int32),
+                      covered=jnp.zeros(tuple(s + 2 for s in shape), bool), n_cov=jnp.int32(0),
+                      l=jnp.int32(0), gamma=jnp.float32(0.0), done=jnp.bool_(False),
+                      target=flat_index(scenario.start, shape).astype(jnp.int32))
+
+    def step(s, j):
+        v = s.target
+        ec, ll, l, gamma, n_cov, covered, done, active = _touch_common(
+            table, scenario, params, key, j, v, s.l, s.gamma, s.done, s.n_cov, s.covered)
+        loglik = s.loglik.at[v].add(ll)
+        visit_time = s.visit_time.at[v].min(j)
+        score = dense_maps(table, scenario, params, loglik, visit_time, v, config)[-1]
+        nxt = _select(score, config, key, j)
+        ns = DenseState(loglik=loglik, visit_time=visit_time, covered=covered, n_cov=n_cov, l=l,
+                        gamma=gamma, done=done, target=nxt)
+        return ns, ((v, ec, active) if trace else None)
+
+    s, ys = jax.lax.scan(step, init, jnp.arange(config.horizon))
+    return _finish(scenario, s.l, s.gamma, s.n_cov, ys, params, trace)
+
+

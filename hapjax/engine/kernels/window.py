@@ -1,0 +1,511 @@
+"""The window kernel ("fast", the engine): a batch of trials whose argmax is searched in windows
+around ô and proved to be the global one.
+
+The same trials as `incremental.trial` and `dense.trial_dense`, touch for touch (tested). A
+touch, per trial, runs these stages in order (`step`):
+
+1. `sense` — sample E, C at the target (a scan block's normal draws are made at once), coverage
+   and the stop rule (`common._touch_common`);
+2. `update` — the touched voxel's posterior, U, Ω and log P(U|O) (log-likelihoods stored by
+   first-visit touch, not by voxel); the `nearest` fill in one pass over the grid with the key
+   d²·H + first-visit touch (the smallest key owns a voxel); the tile bounds widened or raised
+   (`bounds`), giving Ŝ, a bound on S per tile;
+3. `tile_bound` — R̂ per tile, an upper bound on log P(U|O) + log P(S|O,T) there;
+4. `select` — the score (eq:equationMain) in the (2r+1)² window around ô (`search_window`);
+   the window's best is the global argmax when it beats every tile's bound
+   sup{log P(I|O) beyond the tile's distance and the window} + R̂ by PROOF_MARGIN. Trials not
+   proved go to the next, wider window in a few slots (`refine`), and finally to the full grid
+   (`search_full`).
+
+`block_start` makes the tile bounds exact before each scan block. How and why, with the
+profile and the design decisions measured: docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.special import betaln
+
+from hapjax.engine.kernels.bounds import (
+    S_BINS,
+    _tile_shape,
+    box_sq_distance,
+    log_beta_sup,
+    raise_tile_max_saliency,
+    sup_bin,
+    tile_axes,
+    tile_boxes,
+    tiles_of,
+    widen_tile_bounds,
+    with_neighbours,
+)
+from hapjax.engine.kernels.common import (
+    BLOCK,
+    TrialResult,
+    _finish,
+    _run_steps,
+    _select,
+    _touch_common,
+    flat_index,
+    log_inhibition,
+    max_sq_distance,
+    touch_normals,
+    unflatten,
+)
+from hapjax.errors import HapjaxError
+from hapjax.model import perception as per
+from hapjax.model import target as tar
+from hapjax.model.materials import MaterialTable
+from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.scenarios import Scenario
+
+#: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
+#: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
+WINDOW_RADII = (6, 14)
+#: Safety margin of a window's proof (log units); float rounding of the bound's terms is < 1e-5.
+PROOF_MARGIN = 1e-3
+
+
+def window_fits(shape, horizon) -> bool:
+    """The window kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
+    return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
+
+
+def _materialize(x, pred):
+    """x, in a buffer of its own: through a conditional, which XLA cannot fuse across.
+
+    `pred` is true at run time (the other branch is never taken). Without it XLA:CPU fuses a
+    gather into a consumer that reads each element several times (the Sobel: nine) and
+    re-gathers at every read (docs/performance.md).
+    """
+    return jax.lax.cond(pred, lambda q: q, jnp.zeros_like, x)
+
+
+# ============================================================================ static layout
+
+@dataclass(frozen=True)
+class WindowLevel:
+    """Static layout of the window of half-width r around ô, as one flat block per trial.
+
+    The block is the window plus a one-voxel halo on each spatial axis (z dropped on a
+    one-voxel-thick grid), flattened in C order so that every pass over it runs along one long
+    minor axis. Entry k of its Sobel (`target.saliency_of_flat`) is at flat block position
+    k + Σ strides; entries on the halo's columns are junk and get log P(I|O) = −∞.
+    """
+
+    rr: tuple             # half-width per axis, clipped to the grid
+    d2_out: int | None    # smallest squared distance outside the window (None: covers the grid)
+    Wb: tuple             # block shape (window + halo) over the spatial axes
+    st: tuple             # its C-order strides
+    n_out: int            # Sobel outputs of the flat block
+    od2: np.ndarray       # (n_out,) squared offset from ô of each output (0 on junk)
+    junk: jax.Array       # (n_out,) halo columns
+    voff: jax.Array       # (n_out,) flat voxel offset from ô
+    ext: tuple = ()       # padding of log P(U|O) beyond this block's halo, per axis
+    lsz: tuple = ()       # the slice of padded log P(U|O) read for the block
+    lo: int = 0           # where the block's outputs start in that slice
+
+
+def _window_level(r, shape):
+    """`WindowLevel` of half-width r (`ext`, `lsz`, `lo` are set by `window_layout`)."""
+    X, Y, Z = shape
+    two_d = Z == 1
+    sd = 2 if two_d else 3
+    rr = tuple(min(r, s - 1) for s in shape)
+    outside = [(q + 1) ** 2 for q, s in zip(rr, shape) if q < s - 1]
+    Wb = tuple(2 * q + 3 for q in rr[:sd])
+    st = tuple(int(np.prod(Wb[i + 1:])) for i in range(sd))
+    n_out = int(np.prod(Wb)) - 2 * sum(st)
+    idx = np.stack(np.unravel_index(np.arange(n_out) + sum(st), Wb), -1)        # (n_out, sd)
+    junk = np.any((idx[:, 1:] == 0) | (idx[:, 1:] == np.asarray(Wb[1:]) - 1), axis=-1)
+    off = idx - 1 - np.asarray(rr[:sd])                                          # offset from ô
+    if two_d:
+        off = np.concatenate([off, np.zeros((n_out, 1), int)], -1)
+    return WindowLevel(rr=rr, d2_out=min(outside) if outside else None, Wb=Wb, st=st, n_out=n_out,
+                       od2=np.where(junk, 0, np.sum(off**2, -1)), junk=jnp.asarray(junk),
+                       voff=jnp.asarray((off[:, 0] * Y + off[:, 1]) * Z + off[:, 2], jnp.int32))
+
+
+@dataclass(frozen=True)
+class WindowLayout:
+    """Everything static about a batch: grid, reading, tiles, window levels, slots (`window_layout`)."""
+
+    shape: tuple
+    horizon: int
+    nearest: bool         # the `nearest` reading (else `prior`)
+    config: ExploreConfig
+    B: int                # trials in the batch
+    two_d: bool           # one voxel thick: z dropped from windows and tiles
+    tsh: tuple            # tile side per axis
+    T: tuple              # tiles per axis
+    Tq: tuple             # the tile grid over the axes with several tiles
+    tiles: tuple          # (lo, hi) of each tile, (n_tiles, 3) int32
+    halos: tuple          # (lo, hi) of each tile with its neighbour tiles
+    levels: tuple         # WindowLevel, widening
+    wide_enough: bool     # the last level covers the grid: no full-grid fallback
+    pw: tuple             # padding of log P(U|O) per axis (the widest window's halo)
+    Psh: tuple            # padded shape of log P(U|O)
+    YZ: int               # the fill's and keys' row length: (X, Y·Z) per trial
+    d2_vals: np.ndarray   # the squared distances that occur on the grid
+    at_np: np.ndarray     # any d² -> index of the smallest tabled one ≥ it
+    at: jax.Array         # the same, as one int32 array for the kernels
+    slots: tuple          # slot count of each refine level
+
+    @property
+    def V(self):
+        return int(np.prod(self.shape))
+
+
+def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> WindowLayout:
+    """The static layout of a batch of B trials on `shape` under `config`."""
+    X, Y, Z = shape
+    two_d = Z == 1
+    if list(radii) != sorted(radii):
+        raise HapjaxError(f"window radii must increase, got {radii}")
+    levels = []
+    for r in radii:
+        levels.append(_window_level(r, shape))
+        if levels[-1].d2_out is None:
+            break                   # this window always covers the grid: no wider level
+    wide_enough = levels[-1].d2_out is None
+    # log P(U|O) is kept padded by the widest window's halo, −∞ outside the grid
+    pw = tuple(0 if (two_d and i == 2) else q + 1 for i, q in enumerate(levels[-1].rr))
+    Psh = tuple(s + 2 * w for s, w in zip(shape, pw))
+
+    def block_geometry(L):
+        ext = tuple(0 if (two_d and i == 2) else w - (q + 1) for i, (w, q) in enumerate(zip(pw, L.rr)))
+        lsz = (L.Wb[0] - 2,) + L.Wb[1:] + ((1,) if two_d else ())
+        return dataclasses.replace(L, ext=ext, lsz=lsz, lo=sum(L.st) - L.st[0])
+
+    nearest = config.fill == "nearest"
+    # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
+    # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
+    n_more = len(levels) - 1 + (0 if wide_enough else 1)
+    slots = tuple(min(B, max(2, B // ((16 if nearest else 8) * 4**i))) for i in range(n_more))
+    # log P(I|O) is tabled at the squared distances that occur on the grid: `at[k]` is the index
+    # of the smallest one ≥ k (k's own where k occurs; else the suffix max from there is the sup
+    # over distances ≥ k)
+    d2_vals = np.unique(np.add.outer(np.add.outer(np.arange(X) ** 2, np.arange(Y) ** 2), np.arange(Z) ** 2))
+    at_np = np.searchsorted(d2_vals, np.arange(max_sq_distance(shape) + 1))
+    tlo, thi, T = tile_boxes(shape)
+    nlo, nhi, _ = tile_boxes(shape, halo=True)
+    return WindowLayout(
+        shape=tuple(shape), horizon=config.horizon, nearest=nearest, config=config, B=B, two_d=two_d,
+        tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
+        levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
+        YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots)
+
+
+# ============================================================================ per-trial tables
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class WindowTables:
+    """What a trial computes once from its parameters (leading axis B)."""
+
+    LI_d2: jax.Array      # log P(I|O) at the grid's squared distances (B, n_d2)
+    LI_sup: jax.Array     # its suffix max: the sup at distances ≥ each (B, n_d2)
+    LI_wins: tuple        # log P(I|O) of each window level's outputs, −∞ on junk (B, n_out)
+    qS: tuple             # P(S|O,T)'s a, b and betaln(a, b), each (B,)
+    nU: jax.Array         # betaln of P(U|O)'s parameters (B,)
+    LU_one: jax.Array     # log P(U|O) at U = 1, an unvisited voxel's (B,)
+    S_sup: jax.Array      # sup log P(S|O,T) on [0, k/S_BINS] (B, S_BINS + 1)
+    S_b1: jax.Array       # P(S|O,T)'s b = 1 for the whole batch ()
+
+
+def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
+    """The per-trial tables. The three Beta normalisers come from one betaln call (each call site
+    compiles to some twenty XLA kernels)."""
+    nI, nU, nS = betaln(jnp.stack([params.beta_I_a, params.beta_U_a, params.beta_S_a]),
+                        jnp.stack([params.beta_I_b, params.beta_U_b, params.beta_S_b]))
+
+    def setup(p, nI):
+        LI_d2 = log_inhibition(p, lay.shape, jnp.asarray(lay.d2_vals), nI)
+        LI_sup = jax.lax.cummax(LI_d2, reverse=True)
+        wins = tuple(jnp.where(L.junk, -jnp.inf, LI_d2[lay.at_np[L.od2]]) for L in lay.levels)
+        return LI_d2, LI_sup, wins
+
+    LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params, nI)
+    qS = (params.beta_S_a, params.beta_S_b, nS)
+    LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b, nU)
+    S_b1 = jnp.all(params.beta_S_b == 1.0)
+    # the bound R̂ reads sup log P(S|O,T) on [0, Ŝ] from this table (`sup_bin`)
+    S_sup = log_beta_sup(jnp.arange(S_BINS + 1, dtype=jnp.float32)[None, :] / S_BINS,
+                         qS[0][:, None], qS[1][:, None], log_norm=qS[2][:, None])
+    return WindowTables(LI_d2=LI_d2, LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
+                        S_sup=S_sup, S_b1=S_b1)
+
+
+def log_S(x, q, S_b1):
+    """log P(S|O,T) of x (K, …), q = (a, b, betaln(a, b)) each (K,): by `log_beta_b1` when b = 1
+    for the whole batch. The conditional is also a fusion barrier that keeps the window's Sobel
+    and log-density in kernels of their own (without it: slower, docs/performance.md)."""
+    a_, b_, n_ = (t[:, None] for t in q)
+    return jax.lax.cond(S_b1, lambda x: tar.log_beta_b1(x, a_, b_, n_),
+                        lambda x: tar.log_beta(x, a_, b_, n_), x)
+
+
+# ============================================================================ state
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class WindowState:
+    """The carry of the scan over touches; every leaf has the leading batch axis B."""
+
+    loglik: jax.Array     # log-likelihoods by first-visit touch (B, H', N)
+    LU: jax.Array         # log P(U|O), padded with −∞ by the widest window's halo (B, prod(Psh))
+    LU_t: jax.Array       # per tile: max log P(U|O) (B, *Tq)
+    nmax: jax.Array       # nearest: bound on max Ω over tile + neighbours; prior: on max S (B, *Tq)
+    nmin: jax.Array       # nearest: bound on min Ω over tile + neighbours (B, *Tq)
+    nkey: jax.Array       # nearest: max ownership key over tile + neighbours at the block start
+    fill: jax.Array       # Ω as the saliency reads it (B, X, Y·Z)
+    own: jax.Array        # ownership key d²·H + first-visit touch of each voxel (B, X, Y·Z)
+    tfirst: jax.Array     # first-visit touch of each voxel (B, V)
+    covered: jax.Array    # benchmark voxels covered, padded grid (B, X+2, Y+2, Z+2)
+    n_cov: jax.Array      # (B,)
+    l: jax.Array          # touches so far (B,)
+    gamma: jax.Array      # Γ so far (B,)
+    done: jax.Array       # stopped (B,)
+    target: jax.Array     # the next touch (B,)
+    n_full: jax.Array     # touches that went past each window level (B, levels)
+
+
+def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: int) -> WindowState:
+    X, Y, Z = lay.shape
+    B, H, V, Tq = lay.B, lay.horizon, lay.V, lay.Tq
+    big = jnp.iinfo(jnp.int32).max
+    in_grid = jnp.pad(jnp.ones(lay.shape, bool), [(w, w) for w in lay.pw]).reshape(-1)
+    return WindowState(
+        loglik=jnp.zeros((B, -(-H // BLOCK) * BLOCK, N), jnp.float32),
+        LU=jnp.where(in_grid[None, :], tables.LU_one[:, None], -jnp.inf).astype(jnp.float32),
+        LU_t=jnp.broadcast_to(tables.LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
+        nmax=jnp.full((B,) + Tq, 0.5, jnp.float32), nmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
+        nkey=jnp.full((B,) + Tq, big, jnp.int32),
+        fill=jnp.full((B, X, lay.YZ), 0.5, jnp.float32),
+        own=jnp.full((B, X, lay.YZ), big, jnp.int32),
+        tfirst=jnp.full((B, V), big, jnp.int32),
+        covered=jnp.zeros((B,) + tuple(s + 2 for s in lay.shape), bool),
+        n_cov=jnp.zeros((B,), jnp.int32), l=jnp.zeros((B,), jnp.int32),
+        gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
+        target=jnp.broadcast_to(flat_index(scenario.start, lay.shape).astype(jnp.int32), (B,)),
+        n_full=jnp.zeros((B, max(len(lay.slots), 1)), jnp.int32),
+    )
+
+
+# ============================================================================ stages
+
+def sense(table, scenario, params, keys, j, z, s: WindowState):
+    """Stage 1: sample at each trial's target, coverage and the stop rule.
+
+    Returns (state, ec (B, 2), ll (B, N), active (B,))."""
+    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
+    ec, ll, l, gamma, n_cov, covered, done, active = touch(
+        params, keys, j, s.target, s.l, s.gamma, s.done, s.n_cov, s.covered, z)
+    return dataclasses.replace(s, l=l, gamma=gamma, n_cov=n_cov, covered=covered, done=done), ec, ll, active
+
+
+def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
+    """Stage 2, one trial: the touched voxel's posterior, U, Ω; the fill; the tile bounds.
+
+    Returns (state, Ŝ): Ŝ a bound on S per tile, flat (n_tiles,)."""
+    shape, H = lay.shape, lay.horizon
+    Z = shape[2]
+    pwa = jnp.asarray(lay.pw, jnp.int32)
+    tv = jnp.minimum(s.tfirst[v], j)              # v's first visit: its log-likelihood slot
+    tfirst = s.tfirst.at[v].set(tv)
+    row = s.loglik[tv] + ll
+    lp = per.normalize(row)
+    Uv, Ov = tar.uncertainty(lp), tar.omega(lp, task[0], task[1])
+    loglik = s.loglik.at[tv].set(row)
+    xyz = unflatten(v, shape)
+    LUp = s.LU.at[flat_index(xyz + pwa, lay.Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
+    own, nmin = s.own, s.nmin
+    if lay.nearest:
+        ax_c = [jnp.arange(q, dtype=jnp.int32) for q in shape]
+        d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
+        new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, lay.YZ)) * H + tv
+        own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
+        fill = jnp.where(own == new, Ov, s.fill)      # claimed: nearer, or v's own cell
+        nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
+        S_hat = nmax - nmin
+    else:
+        fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
+        nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
+        S_hat = nmax
+    tsh = jnp.asarray(lay.tsh)
+    ti = xyz // tsh                                   # v's tile
+    blk = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), ti * tsh + pwa, lay.tsh)
+    t_axes = [i for i in range(3) if lay.T[i] > 1]
+    LU_t = s.LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
+    s = dataclasses.replace(s, loglik=loglik, LU=LUp, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
+                            nmax=nmax, nmin=nmin)
+    return s, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
+
+
+def tile_bound(tables: WindowTables, s: WindowState, S_hat):
+    """Stage 3: R̂ (B, n_tiles), the tiles' max log P(U|O) + sup log P(S|O,T) on [0, Ŝ]."""
+    B = s.LU_t.shape[0]
+    return s.LU_t.reshape(B, -1) + jnp.take_along_axis(tables.S_sup, sup_bin(S_hat), axis=1)
+
+
+def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, R_hat, fill):
+    """Stage 4, one window level, K trials: each one's best window voxel and whether it is proved.
+
+    Args (leading axis K): q P(S|O,T)'s (a, b, betaln); v ô; LIw log P(I|O) of the window's
+    outputs; LIs its suffix max by d²; LUp padded log P(U|O); R_hat the tile bounds; fill Ω.
+    """
+    X, Y, Z = lay.shape
+    V, two_d, sd = lay.V, lay.two_d, len(L.Wb)
+    K = v.shape[0]
+    xyz = unflatten(v, lay.shape)                                            # (K, 3)
+    cl = [jnp.clip(xyz[:, i, None] + jnp.arange(L.Wb[i]) - L.rr[i] - 1, 0, lay.shape[i] - 1)
+          for i in range(sd)]                                                # edge replication
+    gi = (cl[0] * Y)[:, :, None] + cl[1][:, None, :]
+    if not two_d:
+        gi = gi[..., None] * Z + cl[2][:, None, None, :]
+    # v ≥ 0 always, but XLA cannot know it: the materialising conditional stays
+    F = _materialize(jnp.take_along_axis(fill.reshape(K, V), gi.reshape(K, -1), axis=1), v[0] >= 0)
+    # log P(U|O) of the block's interior rows (every column: the flat positions line up)
+    start = [xyz[:, i] + (1 if i == 0 else 0) + L.ext[i] for i in range(3)]
+    LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(lay.Psh), s0, L.lsz))(LUp, *start)
+    LUw = LUb.reshape(K, -1)[:, L.lo: L.lo + L.n_out]
+    score = LIw + LUw + log_S(tar.saliency_of_flat(F, L.st), q, S_b1)
+    best = jnp.max(score, axis=1, keepdims=True)
+    tied = score == best
+    nxt = jnp.min(jnp.where(tied, v[:, None] + L.voff, V), axis=1).astype(jnp.int32)
+    if L.d2_out is None:
+        proved = jnp.ones((K,), bool)
+    else:   # every tile with voxels outside the window
+        tlo, thi = lay.tiles
+        rra, c = jnp.asarray(L.rr), xyz[:, None]
+        inside = jnp.all((tlo >= c - rra) & (thi <= c + rra), axis=-1)
+        d2t = jnp.maximum(box_sq_distance(tlo, thi, c), L.d2_out)
+        bound = jnp.max(jnp.where(inside, -jnp.inf, jnp.take_along_axis(LIs, lay.at[d2t], axis=1) + R_hat), axis=1)
+        proved = best[:, 0] > bound + PROOF_MARGIN
+    if lay.config.tie == "random":
+        proved = proved & (jnp.sum(tied, axis=1) == 1)
+    return nxt, proved
+
+
+def search_full(lay: WindowLayout, j, q, key, v, LId2, LUp, fill):
+    """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`)."""
+    shape = lay.shape
+    xyz = unflatten(v, shape)
+    d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
+    LI = LId2[lay.at[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]]
+    S = tar.saliency(fill.reshape(shape)).reshape(-1)
+    LU = jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + s for w, s in zip(lay.pw, shape))).reshape(-1)
+    score = LI + LU + tar.log_beta(S, *q)
+    return _select(score, lay.config, key, j), jnp.bool_(True)
+
+
+def refine(fn, args, nxt, bad, K):
+    """Re-select the `bad` trials with `fn` (batched over its args), K at a time in slots.
+
+    Returns the new targets and which of them `fn` did not prove either. A loop over slot
+    batches (none when no trial is bad) keeps one compiled copy of `fn`.
+    """
+    B = bad.shape[0]
+
+    def body(c):
+        nxt, todo, still = c
+        # the first K todo trials, in order (B where fewer): one top_k, where jnp.nonzero's
+        # cumulative sum and scatter are some eight XLA kernels in each refine loop
+        rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
+        ids = jnp.where(rank > 0, ids, B)
+        sub = jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args)
+        got, ok = fn(*sub)
+        return (nxt.at[ids].set(got, mode="drop"), todo.at[ids].set(False, mode="drop"),
+                still.at[ids].set(~ok, mode="drop"))
+
+    nxt, _, still = jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (nxt, bad, jnp.zeros_like(bad)))
+    return nxt, still
+
+
+def select(lay: WindowLayout, tables: WindowTables, keys, j, s: WindowState, S_hat):
+    """Stages 3–4: the next target of every trial, proved; returns (targets (B,), passed (B, levels))."""
+    v = s.target
+    R_hat = tile_bound(tables, s, S_hat)
+    qS = tables.qS
+    nxt, proved = search_window(lay, lay.levels[0], tables.S_b1, qS, v, tables.LI_wins[0], tables.LI_sup,
+                                s.LU, R_hat, s.fill)
+    bad = ~proved & ~s.done             # a stopped trial's next target is never touched
+    passed = []
+    for i in range(1, len(lay.levels)):
+        passed.append(bad)
+        nxt, bad = refine(partial(search_window, lay, lay.levels[i], tables.S_b1),
+                          (qS, v, tables.LI_wins[i], tables.LI_sup, s.LU, R_hat, s.fill), nxt, bad,
+                          lay.slots[i - 1])
+    if not lay.wide_enough:
+        passed.append(bad)
+        full = jax.vmap(partial(search_full, lay, j))
+        nxt, bad = refine(full, (qS, keys, v, tables.LI_d2, s.LU, s.fill), nxt, bad, lay.slots[-1])
+    return nxt, (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
+
+
+def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys, s: WindowState, jz):
+    """One touch of every trial: sense, update, select (the scan body). Returns (state, (ô, the
+    samples, whether the touch happened)) for the trace."""
+    j, z = jz
+    v = s.target
+    s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
+    s, S_hat = jax.vmap(partial(update, lay, scenario.task), in_axes=(0, 0, 0, None, 0, 0))(
+        params, tables.nU, v, j, ll, s)
+    nxt, passed = select(lay, tables, keys, j, s, S_hat)
+    s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
+    return s, (v, ec, active)
+
+
+def block_start(lay: WindowLayout, s: WindowState) -> WindowState:
+    """Before each scan block: the tile bounds made exact (under `nearest` the max and min of Ω
+    and the max ownership key over each tile and its neighbours; under `prior` the tile max of S)."""
+    shape = lay.shape
+    if not lay.nearest:
+        S = jax.vmap(lambda f: tiles_of(tar.saliency(f.reshape(shape)), jnp.max, shape))(s.fill)
+        return dataclasses.replace(s, nmax=S)
+    tm = jax.vmap(lambda f, o: (with_neighbours(tiles_of(f, jnp.max, shape), jnp.maximum),
+                                with_neighbours(tiles_of(f, jnp.min, shape), jnp.minimum),
+                                with_neighbours(tiles_of(o, jnp.max, shape), jnp.maximum)))
+    nmax, nmin, nkey = tm(s.fill, s.own)
+    return dataclasses.replace(s, nmax=nmax, nmin=nmin, nkey=nkey)
+
+
+# ============================================================================ the kernel
+
+def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
+                  config: ExploreConfig = ExploreConfig(), trace: bool = False,
+                  radii: tuple = WINDOW_RADII) -> TrialResult:
+    """A batch of trials, argmax searched in windows around ô and proved (the engine).
+
+    Args:
+      params: ExploreParams with leaves of shape (B,); keys: (B,) trial keys.
+      radii: window half-widths, level by level, increasing (static).
+
+    Returns:
+      TrialResult with a leading batch axis (B,); `n_full` (B, levels) counts the touches that
+      went past each window level (the last column: to the full grid).
+    """
+    lay = window_layout(scenario.shape, config, keys.shape[0], radii)
+    tables = window_tables(lay, params)
+    init = init_state(lay, scenario, tables, table.n)
+
+    def body(s, jz):
+        s, ys = step(lay, table, scenario, params, tables, keys, s, jz)
+        return s, (ys if trace else None)
+
+    def block_normals(js):
+        """A scan block's draws (BLOCK, B, 2), in one batched call rather than one per touch."""
+        return jax.vmap(lambda j: jax.vmap(lambda k: touch_normals(k, j))(keys))(js)
+
+    (l, gamma, n_cov, ys), s = _run_steps(body, init, config.horizon, trace, return_state=True,
+                                          block_inputs=block_normals, block_start=partial(block_start, lay))
+    if trace:  # (horizon, B, …) → (B, horizon, …)
+        ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
+    res = _finish(scenario, l, gamma, n_cov, ys, params, trace)
+    return dataclasses.replace(res, n_full=s.n_full)
