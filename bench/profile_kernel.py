@@ -6,7 +6,8 @@ Runs the window kernel on Scenario II under `jax.profiler` with XLA:CPU's per-ke
 events (`--xla_cpu_enable_xprof_traceme`), maps every compiled kernel to the stage of the touch
 it belongs to (the `jax.named_scope` of `hapjax.engine.kernels.window.step`: sense, update,
 select/…, block_start) through the compiled HLO's metadata, and writes PROFILE.md: thread time
-per trial-touch by stage, and the largest kernels. One device; the persistent cache off.
+per trial-touch by stage, and the largest kernels. One device; the persistent cache off. Thread
+times inflate when other processes compete for the cores: profile on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -76,7 +77,8 @@ def main(argv=None):
     for plane in prof.planes:
         for line in plane.lines:
             for ev in line.events:
-                if ev.name in meta:
+                # control flow (while, conditional, call) spans the kernels inside it: leaves only
+                if ev.name in meta and not re.match(r"(while|conditional|call)\b", ev.name):
                     per_kernel[ev.name] += ev.duration_ns
     if not per_kernel:
         sys.exit("no XLA kernel events found in the trace (is --xla_cpu_enable_xprof_traceme supported?)")

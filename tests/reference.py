@@ -20,7 +20,8 @@ EPS = 1e-6
 
 #: the paper's π_tar parameters and stop rule (SPEC); tests pass hapjax's ExploreParams or a dict
 DEFAULTS = dict(noise=0.0, alpha=1.01, beta=9.0, beta_I_a=1.0, beta_I_b=2.5, beta_U_a=4.0,
-                beta_U_b=1.0, beta_S_a=3.0, beta_S_b=1.0, stop_coverage=0.95, max_touches=100)
+                beta_U_b=1.0, beta_S_a=3.0, beta_S_b=1.0, stop_coverage=0.95, max_touches=100,
+                u_sigma=1.25)
 
 
 def param(params, name):
@@ -124,29 +125,54 @@ def coords(shape):
     return np.stack(np.unravel_index(np.arange(int(np.prod(shape))), shape), axis=-1).astype(np.int64)
 
 
-def filled_maps(p, visit_order, shape, task, fill):
-    """U and Ω as π_tar reads them, flat (V,).
+def filled_maps(p, visit_order, shape, task, fill, params=None):
+    """U and Ω as π_tar reads them, flat (V,), under reading `fill`.
 
     Args:
       p: (V, N) posteriors (rows of unvisited voxels are ignored).
       visit_order: (V,) first-visit touch of every voxel, −1 if unvisited.
-      fill: 'prior' (Ω = 0.5, U = 1 unvisited) or 'nearest' (Ω of the nearest visited voxel,
-        Euclidean, earliest visited among equidistant; U = 1 unvisited).
+      fill: the reading (SPEC "Unvisited voxels"):
+        'prior' — Ω = 0.5, U = 1 unvisited;
+        'nearest' — Ω of the nearest visited voxel (Euclidean, earliest visited among
+          equidistant); U = 1 unvisited;
+        'nearest-face' — Ω as nearest; an unvisited voxel with a visited voxel at distance
+          exactly 1 takes the U of its nearest visited voxel; other unvisited voxels U = 1;
+        'nearest-all' — Ω and U of the nearest visited voxel;
+        'nearest-decay' — Ω as nearest; U = H(q)/log N, q = w·p_n + (1 − w)/N,
+          w = exp(−d²/(2σ²)) (σ = params' u_sigma), p_n the nearest visited voxel's posterior;
+        'decay-omega' — Ω and U both of q (visited voxels: their own);
+        'knn3' — Ω of an unvisited voxel the mean Ω of its 3 nearest visited voxels (earliest
+          visited first on ties; all while fewer than 3); U = 1 unvisited.
     """
     a, b = int(task[0]), int(task[1])
     visited = visit_order >= 0
-    U = np.where(visited, uncertainty(p), 1.0)
-    Om = np.where(visited, omega(p, a, b), 0.5)
+    U_own = np.where(visited, uncertainty(p), 1.0)
+    Om_own = np.where(visited, omega(p, a, b), 0.5)
     if fill == "prior":
-        return U, Om
-    if fill != "nearest":
-        raise ValueError(fill)
+        return U_own, Om_own
     xyz = coords(shape)
     vis = np.flatnonzero(visited)
     vis = vis[np.argsort(visit_order[vis], kind="stable")]          # in visit order
     d2 = np.sum((xyz[:, None, :] - xyz[None, vis, :]) ** 2, axis=-1)  # exact integers
     src = vis[np.argmin(d2, axis=1)]       # argmin: first (earliest visited) among equidistant
-    return U, Om[src]
+    dmin = d2.min(axis=1)
+    if fill == "nearest":
+        return U_own, Om_own[src]
+    if fill == "nearest-face":
+        return np.where(visited, U_own, np.where(dmin == 1, U_own[src], 1.0)), Om_own[src]
+    if fill == "nearest-all":
+        return U_own[src], Om_own[src]
+    if fill in ("nearest-decay", "decay-omega"):
+        N = p.shape[-1]
+        w = np.exp(-dmin / (2.0 * param(params, "u_sigma") ** 2))
+        q = w[:, None] * p[src] + (1.0 - w)[:, None] / N
+        if fill == "nearest-decay":
+            return uncertainty(q), Om_own[src]
+        return np.where(visited, U_own, uncertainty(q)), np.where(visited, Om_own, omega(q, a, b))
+    if fill == "knn3":
+        order = np.lexsort((np.broadcast_to(np.arange(len(vis)), d2.shape), d2), axis=1)[:, :3]
+        return U_own, np.where(visited, Om_own, Om_own[vis[order]].mean(axis=1))
+    raise ValueError(fill)
 
 
 def maps(loglik, visit_order, last, shape, task, params=None, fill="nearest"):
@@ -157,7 +183,7 @@ def maps(loglik, visit_order, last, shape, task, params=None, fill="nearest"):
       last: flat index of ô, the voxel touched last.
     """
     p = posterior(loglik)
-    U, Om = filled_maps(p, visit_order, shape, task, fill)
+    U, Om = filled_maps(p, visit_order, shape, task, fill, params)
     S = saliency(Om.reshape(shape)).reshape(-1)
     xyz = coords(shape)
     d = np.linalg.norm(xyz - xyz[last], axis=-1) / d_max(shape)

@@ -95,7 +95,8 @@ class ExploreRun:
 
 
 def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable | None = None,
-             params: ExploreParams | None = None, fill: str | None = None, tie: str | None = None,
+             params: ExploreParams | None = None, reading: str | None = None, policy: str | None = None,
+             fill: str | None = None, tie: str | None = None,
              noise: float | None = None, max_touches: int | None = None, seed: int = 0,
              setting: int = 0, chunk: int = 256, trace: bool = False, kernel: str = "fast",
              progress: bool = False, first_trial: int = 0, n_devices: int | None = None) -> ExploreRun:
@@ -106,7 +107,10 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       trials: number of trials (ids first_trial .. first_trial + trials − 1).
       table: material table (default: the shipped fitted table).
       params: traced parameters (default ExploreParams()); `noise`/`max_touches` override fields.
-      fill, tie: readings ('nearest'|'prior', 'first'|'random').
+      reading: how π_tar sees unvisited voxels: a name of `hapjax.model.readings.readings()`
+        (default 'nearest') or 'FILE.py:NAME'; `fill` is its older name ('nearest'|'prior').
+      policy: the next-touch rule (`hapjax.model.policies`; default 'pi_tar', the paper's).
+      tie: argmax ties, 'first' (lowest index) or 'random'.
       seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
       chunk: trials per compiled batch (memory follows it).
       trace: keep per-touch voxels and samples.
@@ -136,7 +140,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     if max_touches is not None:
         params = params.replace(max_touches=int(max_touches))
     horizon = int(params.max_touches)
-    config = ExploreConfig(fill=fill or "nearest", tie=tie or "first", horizon=horizon)
+    config = ExploreConfig(reading, tie=tie or "first", horizon=horizon, policy=policy or "pi_tar", fill=fill)
     ids = np.arange(first_trial, first_trial + trials)
     parts = []
     bar = None
@@ -156,6 +160,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
             p, keys = shard_batch((p, keys), mesh)
         res = run_batch(tab, scn, p, keys, config, trace, kernel, mesh)
         res = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res)
+        check_finite_maps(res, config, cid)
         parts.append(res)
         if bar:
             bar.update(n)
@@ -170,6 +175,16 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         run.c = np.concatenate([p.c for p in parts])
         run.active = np.concatenate([p.active for p in parts])
     return run
+
+
+def check_finite_maps(res, config: ExploreConfig, trial_ids) -> None:
+    """Raise if the generic kernel flagged a non-finite map of the reading in some trial."""
+    if config.fast or res.n_full is None or res.n_full.shape[-1] != 1:
+        return
+    bad = np.flatnonzero(res.n_full[:, 0])
+    if bad.size:
+        raise HapjaxError(f"reading {config.reading!r} returned a non-finite map (NaN or inf) in "
+                          f"{bad.size} trial(s), the first trial {int(trial_ids[bad[0]])}")
 
 
 def paper_table2() -> dict[str, dict[str, np.ndarray]]:

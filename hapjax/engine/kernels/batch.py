@@ -10,6 +10,7 @@ import jax.numpy as jnp
 
 from hapjax.engine.kernels.common import TrialResult
 from hapjax.engine.kernels.dense import trial_dense
+from hapjax.engine.kernels.generic import trials_generic
 from hapjax.engine.kernels.incremental import trial
 from hapjax.engine.kernels.window import trials_window, window_fits
 from hapjax.errors import HapjaxError
@@ -18,9 +19,11 @@ from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import Scenario
 
 #: "fast" (the engine): `window.trials_window`, windowed argmax with proof; "incremental":
-#: `incremental.trial`, a full-grid argmax, vmapped; "dense": the reference (`dense.trial_dense`).
-#: All give the same trials touch for touch.
-KERNEL_NAMES = ("fast", "incremental", "dense")
+#: `incremental.trial`, a full-grid argmax, vmapped; "generic": `generic.trial_generic`, any
+#: reading and policy; "dense": the reference (`dense.trial_dense`). All give the same trials
+#: touch for touch. The window and incremental kernels implement π_tar with `nearest` or `prior`
+#: (`ExploreConfig.fast`); other configurations run on the generic kernel.
+KERNEL_NAMES = ("fast", "incremental", "generic", "dense")
 _VMAPPED = {"incremental": trial, "dense": trial_dense}
 
 
@@ -41,10 +44,13 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
     """
     if kernel not in KERNEL_NAMES:
         raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
+    if kernel in ("fast", "incremental") and not config.fast:
+        kernel = "generic"           # any reading or policy: the same trials the dense kernel gives
     if kernel == "fast" and not window_fits(scenario.shape, config.horizon):
         kernel = "incremental"       # the ownership key would overflow int32: same trials, slower
-    if kernel == "fast":
-        fn = partial(trials_window, table, scenario, config=config, trace=trace)
+    if kernel in ("fast", "generic"):
+        fn = partial(trials_window if kernel == "fast" else trials_generic, table, scenario, config=config,
+                     trace=trace)
         if mesh is not None and mesh.size > 1:
             spec = jax.sharding.PartitionSpec(mesh.axis_names[0])
             fn = jax.shard_map(fn, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False)

@@ -181,3 +181,11 @@ def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None
     return (out, s) if return_state else out
 
 
+def _materialize(x, pred):
+    """x (an array or a pytree), in buffers of its own: through a conditional, which XLA cannot fuse across.
+
+    `pred` is true at run time (the other branch is never taken). Without it XLA:CPU fuses a
+    gather into a consumer that reads each element several times (the Sobel: nine) and
+    re-gathers at every read (docs/performance.md).
+    """
+    return jax.lax.cond(pred, lambda q: q, lambda q: jax.tree_util.tree_map(jnp.zeros_like, q), x)

@@ -21,6 +21,8 @@ from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.policies import USES_SALIENCY, PolicyInputs, get_policy
+from hapjax.model.readings import ReadingInputs, as_maps, get_reading
 from hapjax.model.scenarios import Scenario
 
 
@@ -72,6 +74,51 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
 
 
+def dense_inputs(scenario, loglik, visit_time, last, horizon) -> ReadingInputs:
+    """A reading's inputs recomputed from the evidence and the path alone (reference for the
+    generic kernel's incremental bookkeeping)."""
+    shape = scenario.shape
+    V, N = loglik.shape
+    big = jnp.iinfo(jnp.int32).max
+    a, b = scenario.task[0], scenario.task[1]
+    visited = visit_time < big
+    lp = jnp.where(visited[:, None], per.normalize(loglik), -jnp.log(jnp.float32(N)))
+    coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)
+    diff = coords[:, None, :] - coords[None, :, :]
+    d2 = jnp.where(visited[None, :], jnp.sum(diff * diff, axis=-1).astype(jnp.float32), jnp.inf)
+    best = jnp.min(d2, axis=1, keepdims=True)
+    t = jnp.where(d2 == best, visit_time[None, :], big)
+    order = jnp.argsort(jnp.where(visited, visit_time, big), stable=True)[:horizon].astype(jnp.int32)
+    n_vis = jnp.sum(visited).astype(jnp.int32)
+    near = jnp.argmin(t, axis=1).astype(jnp.int32)
+    return ReadingInputs(
+        log_post=lp, omega=jnp.where(visited, tar.omega(lp, a, b), 0.5),
+        U=jnp.where(visited, tar.uncertainty(lp), 1.0), visited=visited, first_visit=visit_time,
+        nearest=near, d2_nearest=best[:, 0], log_post_nearest=lp[near],
+        path=jnp.where(jnp.arange(horizon) < n_vis, order, -1), n_visited=n_vis, last=last,
+        coords=coords, task=jnp.stack([a, b]).astype(jnp.int32), shape=shape)
+
+
+def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, config):
+    """The next target under any reading and policy, every map recomputed: (target, finite)."""
+    shape = scenario.shape
+    x = dense_inputs(scenario, loglik, visit_time, last, config.horizon)
+    maps = as_maps(get_reading(config.reading)(x, params))
+    wants_S = config.policy in USES_SALIENCY
+    S = maps.S if maps.S is not None else (tar.saliency(maps.omega.reshape(shape)).reshape(-1) if wants_S
+                                           else jnp.zeros_like(maps.omega))
+    finite = jnp.all(jnp.isfinite(maps.omega)) & jnp.all(jnp.isfinite(maps.U)) & jnp.all(jnp.isfinite(S))
+    dv = (x.coords - x.coords[last]).astype(jnp.float32)
+    I = tar.inhibition(jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape), params.alpha, params.beta)
+    LU = tar.log_beta(maps.U, params.beta_U_a, params.beta_U_b)
+    px = PolicyInputs(LI=tar.log_beta(I, params.beta_I_a, params.beta_I_b), LU=LU,
+                      LS=tar.log_beta(S, params.beta_S_a, params.beta_S_b) if wants_S else jnp.zeros_like(LU),
+                      visited=x.visited, covered=covered[1:-1, 1:-1, 1:-1].reshape(-1),
+                      benchmark=scenario.benchmark.reshape(-1), coords=x.coords, last=last,
+                      key=jax.random.fold_in(key, j), random_ties=config.tie == "random", shape=shape)
+    return get_policy(config.policy)(px), finite
+
+
 def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: jax.Array,
                 config: ExploreConfig = ExploreConfig(), trace: bool = False) -> TrialResult:
     """The same trial as `trial`, recomputing every map densely at every touch (reference kernel)."""
@@ -89,8 +136,11 @@ def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams,
             table, scenario, params, key, j, v, s.l, s.gamma, s.done, s.n_cov, s.covered)
         loglik = s.loglik.at[v].add(ll)
         visit_time = s.visit_time.at[v].min(j)
-        score = dense_maps(table, scenario, params, loglik, visit_time, v, config)[-1]
-        nxt = _select(score, config, key, j)
+        if config.fast:
+            score = dense_maps(table, scenario, params, loglik, visit_time, v, config)[-1]
+            nxt = _select(score, config, key, j)
+        else:
+            nxt, _ = dense_next(scenario, params, loglik, visit_time, v, covered, key, j, config)
         ns = DenseState(loglik=loglik, visit_time=visit_time, covered=covered, n_cov=n_cov, l=l,
                         gamma=gamma, done=done, target=nxt)
         return ns, ((v, ec, active) if trace else None)

@@ -49,6 +49,7 @@ from hapjax.engine.kernels.common import (
     BLOCK,
     TrialResult,
     _finish,
+    _materialize,
     _run_steps,
     _select,
     _touch_common,
@@ -75,16 +76,6 @@ PROOF_MARGIN = 1e-3
 def window_fits(shape, horizon) -> bool:
     """The window kernel's ownership key d²·H + t fits in int32 for this grid and horizon."""
     return (max_sq_distance(shape) + 1) * (horizon + 1) < 2**31
-
-
-def _materialize(x, pred):
-    """x, in a buffer of its own: through a conditional, which XLA cannot fuse across.
-
-    `pred` is true at run time (the other branch is never taken). Without it XLA:CPU fuses a
-    gather into a consumer that reads each element several times (the Sobel: nine) and
-    re-gathers at every read (docs/performance.md).
-    """
-    return jax.lax.cond(pred, lambda q: q, jnp.zeros_like, x)
 
 
 # ============================================================================ static layout
@@ -431,12 +422,22 @@ def refine(fn, args, nxt, bad, K):
 def select(lay: WindowLayout, tables: WindowTables, keys, j, s: WindowState, S_hat):
     """Stages 3–4: the next target of every trial, proved; returns (targets (B,), passed (B, levels))."""
     v = s.target
-    R_hat = tile_bound(tables, s, S_hat)
+    with jax.named_scope("tile_bound"):
+        R_hat = tile_bound(tables, s, S_hat)
     qS = tables.qS
-    nxt, proved = search_window(lay, lay.levels[0], tables.S_b1, qS, v, tables.LI_wins[0], tables.LI_sup,
-                                s.LU, R_hat, s.fill)
+    with jax.named_scope("search_window"):
+        nxt, proved = search_window(lay, lay.levels[0], tables.S_b1, qS, v, tables.LI_wins[0],
+                                    tables.LI_sup, s.LU, R_hat, s.fill)
     bad = ~proved & ~s.done             # a stopped trial's next target is never touched
     passed = []
+    with jax.named_scope("refine"):
+        nxt, bad, passed = _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad)
+    return nxt, (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
+
+
+def _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad):
+    """The wider window levels and the full grid, for the trials not proved yet."""
+    qS, v, passed = tables.qS, s.target, []
     for i in range(1, len(lay.levels)):
         passed.append(bad)
         nxt, bad = refine(partial(search_window, lay, lay.levels[i], tables.S_b1),
@@ -446,7 +447,7 @@ def select(lay: WindowLayout, tables: WindowTables, keys, j, s: WindowState, S_h
         passed.append(bad)
         full = jax.vmap(partial(search_full, lay, j))
         nxt, bad = refine(full, (qS, keys, v, tables.LI_d2, s.LU, s.fill), nxt, bad, lay.slots[-1])
-    return nxt, (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
+    return nxt, bad, passed
 
 
 def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys, s: WindowState, jz):
@@ -454,9 +455,12 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys,
     samples, whether the touch happened)) for the trace."""
     j, z = jz
     v = s.target
-    s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
-    s, S_hat = jax.vmap(partial(update, lay, scenario.task), in_axes=(0, 0, 0, None, 0, 0))(
-        params, tables.nU, v, j, ll, s)
+    # the named scopes only label the compiled kernels (bench/profile_kernel.py groups by them)
+    with jax.named_scope("sense"):
+        s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
+    with jax.named_scope("update"):
+        s, S_hat = jax.vmap(partial(update, lay, scenario.task), in_axes=(0, 0, 0, None, 0, 0))(
+            params, tables.nU, v, j, ll, s)
     nxt, passed = select(lay, tables, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
@@ -465,6 +469,11 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys,
 def block_start(lay: WindowLayout, s: WindowState) -> WindowState:
     """Before each scan block: the tile bounds made exact (under `nearest` the max and min of Ω
     and the max ownership key over each tile and its neighbours; under `prior` the tile max of S)."""
+    with jax.named_scope("block_start"):
+        return _exact_bounds(lay, s)
+
+
+def _exact_bounds(lay: WindowLayout, s: WindowState) -> WindowState:
     shape = lay.shape
     if not lay.nearest:
         S = jax.vmap(lambda f: tiles_of(tar.saliency(f.reshape(shape)), jnp.max, shape))(s.fill)
@@ -492,8 +501,9 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
       went past each window level (the last column: to the full grid).
     """
     lay = window_layout(scenario.shape, config, keys.shape[0], radii)
-    tables = window_tables(lay, params)
-    init = init_state(lay, scenario, tables, table.n)
+    with jax.named_scope("setup"):
+        tables = window_tables(lay, params)
+        init = init_state(lay, scenario, tables, table.n)
 
     def body(s, jz):
         s, ys = step(lay, table, scenario, params, tables, keys, s, jz)

@@ -1,0 +1,264 @@
+"""Readings: how π_tar sees the voxels it has not touched.
+
+The paper scores every voxel of the grid (eq:equationMain) from its perceived material map Ω and
+its uncertainty U, but says nothing of voxels not yet touched. A *reading* is that rule: a pure,
+jit-able function
+
+    reading(x: ReadingInputs, params: ExploreParams) -> ReadingMaps | (omega, U) | (omega, U, S)
+
+from the per-voxel posteriors and the path so far (`ReadingInputs`, one trial, flat over the V
+voxels in C order) to the maps π_tar scores: Ω (V,) and U (V,) in [0, 1], and optionally S (V,)
+(when left out, S is the Sobel saliency of Ω, eq:ssDetermination). It runs once per touch, after
+the touch's evidence is in, batched by vmap over trials.
+
+Built in (`readings()` lists them): `prior` and `nearest` (SPEC), `nearest-face`,
+`nearest-decay` (σ = `u_sigma`), `nearest-all` and `decay-omega`. Others plug in without
+editing hapjax: `register_reading(name, fn)` from Python, or `FILE.py:NAME` wherever a reading is
+named (CLI `--reading`, `simulate(reading=)`, a YAML study's `reading:`), loaded and checked by
+`resolve_reading`. docs/extending.md shows how.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hapjax.errors import HapjaxError
+from hapjax.model import target as tar
+
+BIG = np.iinfo(np.int32).max
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class ReadingInputs:
+    """What a reading sees, one trial after touch `j`: flat (V,) maps in C order over (x, y, z).
+
+    Every visited voxel's own entries come from its posterior; an unvisited voxel's are the
+    uniform prior's. `nearest` and `d2_nearest` are kept incrementally by the kernels.
+    """
+
+    log_post: jax.Array      # (V, N) normalised log posterior (uniform −log N while unvisited)
+    omega: jax.Array         # (V,) Ω of the voxel's own posterior (0.5 while unvisited)
+    U: jax.Array             # (V,) U of the voxel's own posterior (1 while unvisited)
+    visited: jax.Array       # (V,) bool
+    first_visit: jax.Array   # (V,) int32 touch of the first visit (int32 max while unvisited)
+    nearest: jax.Array       # (V,) int32 nearest visited voxel, earliest visited on ties (itself if visited)
+    d2_nearest: jax.Array    # (V,) float32 squared distance to it, in voxels²
+    log_post_nearest: jax.Array  # (V, N) its log posterior, log_post[nearest] (gathered for you)
+    path: jax.Array          # (H,) int32 the distinct visited voxels in first-visit order, −1 beyond
+    n_visited: jax.Array     # () int32 how many there are
+    last: jax.Array          # () int32 ô, the voxel touched last
+    coords: jax.Array        # (V, 3) int32 voxel coordinates
+    task: jax.Array          # (2,) int32 the task's materials a, b (0-based)
+    shape: tuple = field(metadata=dict(static=True), default=(1, 1, 1))
+
+
+class ReadingMaps(NamedTuple):
+    """What π_tar scores: Ω and U (V,), and S (V,) when the reading sets it (else the Sobel of Ω)."""
+
+    omega: jax.Array
+    U: jax.Array
+    S: jax.Array | None = None
+
+
+def as_maps(out) -> ReadingMaps:
+    """A reading's return value as ReadingMaps (a tuple of 2 or 3 arrays is accepted)."""
+    if isinstance(out, ReadingMaps):
+        return out
+    if isinstance(out, (tuple, list)) and len(out) in (2, 3):
+        return ReadingMaps(*out)
+    raise HapjaxError(f"a reading returns (omega, U) or (omega, U, S), got {type(out).__name__}")
+
+
+# ============================================================================ the built-ins
+
+def prior(x: ReadingInputs, params) -> ReadingMaps:
+    """SPEC variant `prior`, the literal reading: an unvisited voxel keeps the uniform prior
+    (Ω = 0.5, U = 1)."""
+    return ReadingMaps(x.omega, x.U)
+
+
+def nearest(x: ReadingInputs, params) -> ReadingMaps:
+    """SPEC variant `nearest` (the default): Ω of an unvisited voxel is the Ω of its nearest
+    visited voxel (earliest on ties); U stays its own (1 while unvisited)."""
+    return ReadingMaps(x.omega[x.nearest], x.U)
+
+
+def nearest_face(x: ReadingInputs, params) -> ReadingMaps:
+    """SPEC variant `nearest-face`: Ω as `nearest`; an unvisited voxel with a visited voxel at
+    distance exactly 1 takes the U of its nearest visited voxel (earliest on ties); other
+    unvisited voxels keep U = 1."""
+    U = jnp.where(x.visited, x.U, jnp.where(x.d2_nearest == 1.0, x.U[x.nearest], 1.0))
+    return ReadingMaps(x.omega[x.nearest], U)
+
+
+def nearest_all(x: ReadingInputs, params) -> ReadingMaps:
+    """`nearest-all`: Ω and U of every unvisited voxel are those of its nearest visited voxel
+    (`nearest-face` without the distance limit: "regions already explored" as Voronoi cells)."""
+    return ReadingMaps(x.omega[x.nearest], x.U[x.nearest])
+
+
+def decayed_log_post(x: ReadingInputs, sigma):
+    """log p with p = w·p_n + (1 − w)/N, p_n the posterior of the nearest visited voxel,
+    w = exp(−d²/(2σ²)) (d = 0, w = 1 and p = its own posterior at a visited voxel): (V, N)."""
+    N = x.log_post.shape[-1]
+    log_w = -x.d2_nearest / (2.0 * sigma * sigma)
+    log_1mw = jnp.log(-jnp.expm1(log_w))                       # −inf where w = 1
+    return jnp.logaddexp(log_w[:, None] + x.log_post_nearest, (log_1mw - math.log(N))[:, None])
+
+
+def nearest_decay(x: ReadingInputs, params) -> ReadingMaps:
+    """SPEC variant `nearest-decay` (σ = params.u_sigma): Ω as `nearest`; U of every voxel is
+    H(p)/log N of p = w·p_n + (1 − w)/N (`decayed_log_post`)."""
+    return ReadingMaps(x.omega[x.nearest], tar.uncertainty(decayed_log_post(x, params.u_sigma)))
+
+
+def decay_omega(x: ReadingInputs, params) -> ReadingMaps:
+    """`decay-omega` (σ = params.u_sigma): Ω and U both from p = w·p_n + (1 − w)/N, so an
+    unvisited voxel's Ω fades from its nearest visited voxel's toward 0.5 with distance."""
+    lp = decayed_log_post(x, params.u_sigma)
+    omega = jnp.where(x.visited, x.omega, tar.omega(lp, x.task[0], x.task[1]))
+    return ReadingMaps(omega, jnp.where(x.visited, x.U, tar.uncertainty(lp)))
+
+
+BUILTIN = {
+    "prior": prior,
+    "nearest": nearest,
+    "nearest-face": nearest_face,
+    "nearest-decay": nearest_decay,
+    "nearest-all": nearest_all,
+    "decay-omega": decay_omega,
+}
+#: The readings the window kernel implements directly (each also runs on the generic kernel).
+FAST_READINGS = ("nearest", "prior")
+_REGISTRY: dict[str, Callable] = dict(BUILTIN)
+
+
+# ============================================================================ the registry
+
+def readings() -> tuple[str, ...]:
+    """The names a reading may be given by: built-ins first, then the registered ones."""
+    return tuple(_REGISTRY)
+
+
+def get_reading(name: str) -> Callable:
+    """The function of a registered reading (built-in, `register_reading`, or a loaded file)."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise HapjaxError(f"reading {name!r} is not registered (known: {', '.join(_REGISTRY)}; "
+                          "a file of your own: FILE.py:NAME)") from None
+
+
+def register_reading(name: str, fn: Callable, *, shape=(6, 5, 1), n_materials: int = 10) -> str:
+    """Add reading `fn` under `name` after checking it (`check_reading`) on a small example grid.
+
+    Raises:
+      HapjaxError: a taken name, a bad signature, wrong output shapes or non-finite values.
+    """
+    if not isinstance(name, str) or not name or "," in name:
+        raise HapjaxError(f"reading name {name!r} must be a non-empty string without commas")
+    if name in _REGISTRY and _REGISTRY[name] is not fn:
+        raise HapjaxError(f"reading {name!r} is already registered")
+    check_reading(fn, name, shape, n_materials)
+    _REGISTRY[name] = fn
+    return name
+
+
+def is_file_spec(name: str) -> bool:
+    return isinstance(name, str) and ".py:" in name
+
+
+def resolve_reading(name: str) -> str:
+    """Check a reading's name, loading `FILE.py:NAME` once (registered under that string).
+
+    Returns the name to put in `ExploreConfig.reading`.
+    """
+    if name in _REGISTRY:
+        return name
+    if not is_file_spec(name):
+        get_reading(name)                       # raises, listing what is known
+    path, _, attr = name.rpartition(":")
+    p = Path(path)
+    if not p.is_file():
+        raise HapjaxError(f"reading {name!r}: no such file {path!r}")
+    spec = importlib.util.spec_from_file_location(f"hapjax_user_reading_{abs(hash(str(p.resolve())))}", p)
+    mod = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(mod)
+    except Exception as e:  # the user's module: any error is theirs, reported in one line
+        raise HapjaxError(f"reading {name!r}: {path} failed to import ({type(e).__name__}: {e})") from None
+    if not attr or not hasattr(mod, attr):
+        raise HapjaxError(f"reading {name!r}: {path} has no function {attr!r}")
+    return register_reading(name, getattr(mod, attr))
+
+
+def check_reading(fn, name: str, shape=(6, 5, 1), n_materials: int = 10) -> None:
+    """Check a reading's signature, output shapes and values on a small example trial.
+
+    The example: a grid of `shape`, three voxels visited with random posteriors. The reading
+    must take (inputs, params), return Ω and U (and optionally S) of shape (V,), finite.
+    """
+    if not callable(fn):
+        raise HapjaxError(f"reading {name!r} is not a function")
+    try:
+        sig = inspect.signature(fn)
+        sig.bind(None, None)
+    except (TypeError, ValueError):
+        raise HapjaxError(f"reading {name!r} must take two arguments (inputs, params)") from None
+    from hapjax.model.params import ExploreParams
+
+    x = example_inputs(shape, n_materials)
+    V = int(np.prod(shape))
+    params = ExploreParams().as_arrays()
+    try:
+        out = jax.eval_shape(lambda x: tuple(a for a in as_maps(fn(x, params)) if a is not None), x)
+    except HapjaxError as e:
+        raise HapjaxError(f"reading {name!r}: {e}") from None
+    except Exception as e:  # tracing the user's function
+        raise HapjaxError(f"reading {name!r} fails on an example trial ({type(e).__name__}: {e})") from None
+    for label, a in zip(("omega", "U", "S"), out):
+        if a.shape != (V,) or not jnp.issubdtype(a.dtype, jnp.floating):
+            raise HapjaxError(f"reading {name!r}: {label} has shape {a.shape} and dtype {a.dtype}, "
+                              f"expected ({V},) floats for a grid of {V} voxels")
+    vals = jax.jit(lambda x: tuple(a for a in as_maps(fn(x, params)) if a is not None))(x)
+    for label, a in zip(("omega", "U", "S"), vals):
+        if not bool(jnp.all(jnp.isfinite(a))):
+            raise HapjaxError(f"reading {name!r}: {label} is not finite (NaN or inf) on an example trial")
+
+
+def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0) -> ReadingInputs:
+    """A small, concrete `ReadingInputs`: three visited voxels with random posteriors."""
+    rng = np.random.default_rng(seed)
+    V = int(np.prod(shape))
+    coords = np.stack(np.unravel_index(np.arange(V), shape), -1).astype(np.int32)
+    visits = rng.choice(V, size=min(3, V), replace=False)
+    log_post = np.full((V, n_materials), -math.log(n_materials), np.float32)
+    raw = rng.normal(size=(len(visits), n_materials)) * 3
+    log_post[visits] = raw - np.log(np.exp(raw).sum(-1, keepdims=True))
+    lp = jnp.asarray(log_post)
+    visited = np.zeros(V, bool)
+    visited[visits] = True
+    first = np.full(V, BIG, np.int32)
+    first[visits] = np.arange(len(visits))
+    d2 = np.sum((coords[:, None] - coords[visits][None]) ** 2, -1)
+    near = visits[np.argmin(d2, axis=1)]
+    path = np.full(8, -1, np.int32)
+    path[:len(visits)] = visits
+    task = jnp.asarray([min(7, n_materials - 2), min(9, n_materials - 1)], jnp.int32)
+    return ReadingInputs(
+        log_post=lp, omega=jnp.where(jnp.asarray(visited), tar.omega(lp, task[0], task[1]), 0.5),
+        U=jnp.where(jnp.asarray(visited), tar.uncertainty(lp), 1.0), visited=jnp.asarray(visited),
+        first_visit=jnp.asarray(first), nearest=jnp.asarray(near, jnp.int32),
+        d2_nearest=jnp.asarray(d2.min(1), jnp.float32), log_post_nearest=lp[near], path=jnp.asarray(path),
+        n_visited=jnp.int32(len(visits)), last=jnp.int32(visits[-1]), coords=jnp.asarray(coords),
+        task=task, shape=tuple(shape))
