@@ -45,7 +45,10 @@ MANIFEST = "manifest.json"
 CONFIG_FILE = "config.yaml"
 PROVENANCE_FILE = "provenance.json"
 #: What `overwrite` may delete in a run folder (never anything else).
-OWNED = (CHUNK_DIR, CONFIG_FILE, PROVENANCE_FILE, "results.csv", "trials")
+#: design.csv and indices*.csv: a global sensitivity study's sample matrix and indices
+#: (hapjax.studies.sensitivity).
+OWNED = (CHUNK_DIR, CONFIG_FILE, PROVENANCE_FILE, "results.csv", "trials", "design.csv",
+         "indices.csv", "indices_s2.csv")
 
 
 # ----------------------------------------------------------------------------- atomic files

@@ -35,9 +35,12 @@ from hapjax.errors import HapjaxError
 STUDY_FORMAT = "hapjax-study/1"
 TOP_KEYS = ("name", "description", "out", "seed", "trials", "chunk", "materials", "scenarios",
             "studies")
-SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "trials", "seed",
-            "chunk", "outputs")
+SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "design", "trials", "seed",
+            "chunk", "outputs", "method", "parameters", "base_samples", "metrics", "second_order",
+            "levels", "resamples", "confidence")
 INHERITED = ("seed", "trials", "chunk", "materials", "scenarios")
+METHOD_ONLY = ("parameters", "base_samples", "metrics", "second_order", "levels", "resamples",
+               "confidence")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -80,6 +83,7 @@ class SubStudy:
     name: str
     spec: object          # SweepSpec
     chunk: int | None
+    method: object = None  # GlobalMethod (hapjax.studies.sensitivity) or None
 
 
 @dataclass
@@ -126,18 +130,50 @@ def parse_study(doc: dict, source: str = "study") -> Study:
         outputs = sub.get("outputs")
         if outputs is not None and not isinstance(outputs, list):
             raise HapjaxError(f"{where}: outputs={outputs!r} must be a list (results, trials, plot)")
+        method = None
         try:
-            spec = make_spec(sub["study"], kw["trials"], list(settings.items()),
-                             scenarios=kw["scenarios"], materials=kw["materials"],
-                             seed=0 if kw["seed"] is None else kw["seed"], outputs=outputs)
+            seed = check_int("seed", 0 if kw["seed"] is None else kw["seed"], 0)
+            sets, design = list(settings.items()), sub.get("design")
+            if design is not None and not isinstance(design, str):
+                raise HapjaxError(f"design={design!r} must be a CSV file path")
+            if "method" in sub:
+                method, sets, design = _global(sub, settings, seed)
+            else:
+                extra = [k for k in sub if k in METHOD_ONLY]
+                if extra:
+                    raise HapjaxError(f"{extra[0]!r} needs 'method' (sobol or morris)")
+            spec = make_spec(sub["study"], kw["trials"], sets, scenarios=kw["scenarios"],
+                             materials=kw["materials"], seed=seed, outputs=outputs, design=design)
             chunk = None if kw["chunk"] is None else check_int("chunk", kw["chunk"], 1)
         except HapjaxError as e:
             raise HapjaxError(f"{where}: {e}") from None
-        subs.append(SubStudy(name=name, spec=spec, chunk=chunk))
+        subs.append(SubStudy(name=name, spec=spec, chunk=chunk, method=method))
     out = doc.get("out")
     if out is not None and not isinstance(out, str):
         raise HapjaxError(f"{source}: out={out!r} must be a folder path")
     return Study(source=source, name=str(doc.get("name", Path(source).stem)), out=out, subs=subs)
+
+
+def _global(sub: dict, settings: dict, seed: int):
+    """A `method:` sub-study: its GlobalMethod and its sample as a design (SALib draws it)."""
+    from hapjax.studies import sensitivity
+    from hapjax.studies.sweep import check_study, parse_values
+
+    study = check_study(sub["study"])
+    if "design" in sub:
+        raise HapjaxError("'design' and 'method' exclude each other (the method draws the design)")
+    m = sensitivity.parse_method(sub, study, seed)
+    fixed = {}
+    for name, raw in settings.items():
+        if name in m.names:
+            raise HapjaxError(f"settings.{name}: {name!r} is varied by the method (in 'parameters')")
+        vals = parse_values(name, raw, study)
+        if len(vals) != 1:
+            raise HapjaxError(f"settings.{name}={raw!r}: a {m.method} study holds the other "
+                              "parameters fixed: give one value")
+        fixed[name] = vals[0]
+    names, rows = sensitivity.design_rows(m, sensitivity.sample(m), fixed)
+    return m, [], (names, rows)
 
 
 def load_study(path) -> Study:
@@ -160,9 +196,12 @@ def prepare_study(study: Study, out=None, overwrite: bool = False):
     plans = []
     for sub in study.subs:
         try:
-            plans.append((sub, plan_sweep(sub.spec, sub.chunk)))
+            plan = plan_sweep(sub.spec, sub.chunk)
         except HapjaxError as e:
             raise HapjaxError(f"{study.source}: studies.{sub.name}: {e}") from None
+        if sub.method is not None:
+            plan.config["method"] = sub.method.config()
+        plans.append((sub, plan))
     import hapjax
 
     config = {"format": STUDY_FORMAT, "hapjax": hapjax.__version__, "name": study.name,
@@ -192,6 +231,10 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False) -> P
     for sub, plan, store in runs:
         t1 = time.time()
         execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name)
+        if sub.method is not None and store.process_index == 0:
+            from hapjax.studies.sensitivity import finish
+
+            finish(sub.method, plan, store.out, plot="plot" in plan.spec.outputs)
         walls[sub.name] = round(time.time() - t1, 3)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(

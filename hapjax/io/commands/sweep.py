@@ -1,4 +1,4 @@
-"""`hapjax sweep`: run the Cartesian product of parameter values (resumable, reproducible)."""
+"""`hapjax sweep`: run the Cartesian product of parameter values, or a design's rows (resumable, reproducible)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ EPILOG = """examples:
   hapjax sweep --study explore --scenario II --trials 20 --set noise=0:1:5 --out runs/noise
   hapjax sweep --study explore --trials 10 --set beta=4.5,9,18 --set fill=nearest,prior --out runs/b
   hapjax sweep --study confusion --trials 400 --set noise=0,0.25,0.5,1 --set samples=1,5 --out runs/c
+  hapjax sweep --study explore --scenario I,II --trials 20 --design points.csv --out runs/d
   hapjax sweep --list-params
 
 Rerun the same command after an interruption to resume; a different command into the same
@@ -27,6 +28,9 @@ def register(sub):
     p.add_argument("--trials", metavar="N", help="trials per setting (confusion: per material)")
     p.add_argument("--set", metavar="NAME=VALUES", action="append", default=[], dest="sets",
                    help="values of one parameter: v1,v2,… or start:stop:num (repeatable)")
+    p.add_argument("--design", metavar="FILE.csv",
+                   help="explicit settings instead of --set: a header of parameter names, one row "
+                        "per setting (names not given keep their defaults)")
     p.add_argument("--seed", default="0", help="base seed (default 0)")
     p.add_argument("--chunk", default=None, help="items per chunk: memory follows it (default: explore 512, confusion 65536)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -50,7 +54,7 @@ def run(args):
     if args.scenario:
         scen = [s.strip() for a in args.scenario for s in a.split(",")]
     spec = make_spec(args.study, args.trials, [parse_set(s) for s in args.sets], scenarios=scen,
-                     materials=args.materials, seed=args.seed)
+                     materials=args.materials, seed=args.seed, design=args.design)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite)
     out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")
     if not args.quiet:

@@ -64,6 +64,8 @@ def _series_label(key: tuple, names: list[str]) -> str:
 
 def plot_sweep(plan, rows: list[dict], out: Path) -> Path | None:
     """Draw the sweep's figure into `out` (line.png or heatmap.png); None when nothing to draw."""
+    if plan.spec.design is not None:
+        return None             # design points are scattered: no line or grid to draw
     numeric, series = split_dims(plan)
     if len(numeric) == 0 and series:
         return _line(plan, rows, series[0], series[1:], out, categorical=True)

@@ -10,8 +10,10 @@ import numpy as np
 
 from hapjax.engine.devices import device_count, padded
 from hapjax.errors import HapjaxError
-from hapjax.studies.sweep.spec import (DEFAULT_CHUNK, DEFAULT_CHUNKS, EXPLORE_FIELDS, KEY_RULE, SETTING_ORDER,
-                                       SWEEP_FORMAT, SweepSpec, check_int, default_value, study_params)
+from hapjax.studies.sweep.design import design_sha256
+from hapjax.studies.sweep.spec import (DEFAULT_CHUNK, DEFAULT_CHUNKS, DESIGN_ORDER, EXPLORE_FIELDS, KEY_RULE,
+                                       SETTING_ORDER, SWEEP_FORMAT, SweepSpec, check_int, default_value,
+                                       study_params)
 
 # ============================================================================ plan
 
@@ -52,7 +54,8 @@ class Plan:
 
     @property
     def axis_names(self) -> list[str]:
-        return [n for n, _ in self.spec.axes]
+        """The names the settings vary (product axes or design columns), results.csv's columns."""
+        return self.spec.names
 
     def chunk_size(self, i: int) -> int:
         _, lo, hi = self.chunks[i]
@@ -92,13 +95,17 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
             raise HapjaxError(f"scenarios={list(spec.scenarios)!r}: two scenarios share the name "
                               f"{[n for n in names if names.count(n) > 1][0]!r}")
 
+    # settings: scenario-major, then the spec's rows (its product, or its design, in order)
     axes = list(spec.axes)
-    dims = ([("scenario", tuple(range(len(scenarios))))] if spec.study == "explore" else []) + axes
-    fixed = {n: default_value(n, spec.study) for n in study_params(spec.study)
-             if n not in dict(axes)}
+    swept = spec.names
+    fixed = {n: default_value(n, spec.study) for n in study_params(spec.study) if n not in swept}
+    rows = list(spec.rows())
+    scen = range(len(scenarios)) if spec.study == "explore" else [None]
     settings = []
-    for combo in itertools.product(*(vals for _, vals in dims)):
-        settings.append(dict(zip((n for n, _ in dims), combo)))
+    for sc, row in itertools.product(scen, rows):
+        st = {} if sc is None else {"scenario": sc}
+        st.update(zip(swept, row))
+        settings.append(st)
     full = [{**fixed, **s} for s in settings]
 
     max_t = max(int(f.get("max_touches", 1)) for f in full)
@@ -156,7 +163,7 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
         "trials": spec.trials,
         "seed": spec.seed,
         "sweep": {n: list(v) for n, v in axes},
-        "order": [n for n, _ in dims],
+        "order": (["scenario"] if spec.study == "explore" else []) + list(swept),
         "fixed": fixed,
         "settings": len(settings),
         "setting_order": SETTING_ORDER,
@@ -165,6 +172,11 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
         "inputs_sha256": {"materials": hashlib.sha256(table.to_csv().encode()).hexdigest(),
                           **{f"scenario {k}": v for k, v in files.items()}},
     }
+    if spec.design is not None:
+        del config["sweep"]
+        config["design"] = {"columns": list(swept), "rows": len(rows),
+                            "sha256": design_sha256(swept, rows)}
+        config["setting_order"] = DESIGN_ORDER
     if spec.study == "explore":
         config["horizon"] = horizon
     else:

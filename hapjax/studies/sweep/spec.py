@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import dataclass, fields
 from typing import Iterable
@@ -27,6 +28,7 @@ Z95 = 1.959963984540054
 
 SETTING_ORDER = ("scenario (explore only), then the swept names in the order given; "
                  "the last name varies fastest (itertools.product)")
+DESIGN_ORDER = "scenario (explore only), then the design's rows in the order given"
 KEY_RULE = {"explore": "fold_in(fold_in(key(seed), setting), trial)",
             "confusion": "fold_in(fold_in(fold_in(key(seed), setting), material), trial)"}
 
@@ -155,6 +157,9 @@ class SweepSpec:
       seed: base seed of every key.
       outputs: which of 'results', 'trials', 'plot' to write (results always).
       horizon: scan length; None for the largest max_touches of the sweep.
+      design: None for the product of `axes`, else (names, rows): an explicit list of settings
+        (rows of parsed values, one per name) that is not a Cartesian product (`make_spec`
+        stores a design that is one as its product, so both describe their runs alike).
     """
 
     study: str
@@ -165,25 +170,53 @@ class SweepSpec:
     seed: int = 0
     outputs: tuple = OUTPUTS
     horizon: int | None = None
+    design: tuple | None = None
+
+    @property
+    def names(self) -> list[str]:
+        """The names each setting gives a value (the rest keep their defaults)."""
+        return list(self.design[0]) if self.design is not None else [n for n, _ in self.axes]
+
+    def rows(self) -> Iterable[tuple]:
+        """The settings (one tuple of values per setting, in `names` order), before scenarios."""
+        if self.design is not None:
+            return iter(self.design[1])
+        return itertools.product(*(vals for _, vals in self.axes))
 
 
 def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=None,
-              materials=None, seed=0, outputs=None, horizon=None) -> SweepSpec:
+              materials=None, seed=0, outputs=None, horizon=None, design=None) -> SweepSpec:
     """Validate every field of a sweep and build its spec.
 
     Args:
       sets: (name, raw values) pairs, e.g. from `--set NAME=...` or a YAML mapping.
       scenarios: list of scenario specs (explore; default ['I']); must be None for confusion.
+      design: instead of `sets`, an explicit list of settings: a CSV file (a header of names,
+        one row per setting), a mapping name -> column of values, or (names, rows)
+        (`hapjax.studies.sweep.design.parse_design`).
     """
+    from hapjax.studies.sweep.design import parse_design, product_axes
+
     study = check_study(study)
     trials = check_int("trials", trials, 1)
     seed = check_int("seed", seed, 0, MAX_SEED)
     axes, seen = [], set()
+    sets = list(sets)
+    if design is not None and sets:
+        raise HapjaxError("--design and --set exclude each other (put every varied parameter "
+                          "in the design's columns)")
     for name, raw in sets:
         if name in seen:
             raise HapjaxError(f"parameter {name!r} is set twice (give all its values in one --set)")
         seen.add(name)
         axes.append((name, parse_values(name, raw, study)))
+    if design is not None:
+        names, rows = parse_design(design, study)
+        product = product_axes(names, rows)
+        if product is not None:
+            axes, design = product, None
+        else:
+            design = (tuple(names), tuple(rows))
     if study == "confusion":
         if scenarios:
             raise HapjaxError(f"scenario={list(scenarios)!r}: the confusion study takes no scenario "
@@ -210,7 +243,7 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     return SweepSpec(study=study, trials=trials, axes=tuple(axes), scenarios=tuple(scenarios),
                      materials=None if materials is None else str(materials), seed=seed,
                      outputs=tuple(o for o in OUTPUTS if o in outputs or o == "results"),
-                     horizon=horizon)
+                     horizon=horizon, design=design)
 
 
 
