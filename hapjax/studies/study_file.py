@@ -18,6 +18,11 @@ A study file (see `studies/noise.yaml`)::
         settings: {noise: "0:1:5", fill: [nearest, prior]}
         outputs: [results, trials, plot]
 
+A sub-study may give `design: FILE.csv` (explicit settings, `hapjax.studies.sweep.design`)
+instead of `settings`, or be a global sensitivity study (`method: sobol` or `morris`, with
+`parameters`, `base_samples`, `metrics`, … — `hapjax.studies.sensitivity`, `studies/global.yaml`):
+SALib draws the design, the sweep runs it, and the indices are written beside its results.
+
 Every sub-study is validated (keys, parameter names, types, ranges, files) and every output
 folder checked before anything is written. The study folder holds `config.yaml` (all sub-study
 configs), `provenance.json` and one run folder per sub-study (`hapjax.engine.runner` layout).

@@ -1,7 +1,7 @@
 """Global sensitivity figure: indices with their bootstrap intervals, one panel per output.
 
-Sobol': for each parameter, one pair of bars per scenario — first-order S1 (light) and total ST
-(dark) — with their intervals. Morris: μ* bars with their intervals and σ as dots.
+Sobol': for each parameter, one pair of bars per scenario — total ST (wide, light) and
+first-order S1 (narrow, dark, inside it) — with their intervals. Morris: μ* bars with their intervals and σ as dots.
 """
 
 from __future__ import annotations
@@ -45,8 +45,9 @@ def plot_indices(m, rows: list, path: Path, title: str = "") -> Path:
                 s1c = np.array([_num(sel[n][4]) for n in names])
                 st = np.array([_num(sel[n][5]) for n in names])
                 stc = np.array([_num(sel[n][6]) for n in names])
-                ax.bar(xs, st, width * 0.9, color=col, alpha=0.85, label=f"{lab}: ST" if lab else "ST")
-                ax.bar(xs, s1, width * 0.45, color="white", alpha=0.7, edgecolor=col, hatch="///",
+                ax.bar(xs, st, width * 0.9, color=col, alpha=0.45, edgecolor=col,
+                       label=f"{lab}: ST" if lab else "ST")
+                ax.bar(xs, s1, width * 0.4, color=col, edgecolor="black", lw=0.5,
                        label=f"{lab}: S1" if lab else "S1")
                 ax.errorbar(xs, st, yerr=stc, fmt="none", ecolor="black", capsize=2, lw=0.8)
                 ax.errorbar(xs, s1, yerr=s1c, fmt="none", ecolor="dimgray", capsize=1.5, lw=0.6)

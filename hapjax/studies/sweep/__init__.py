@@ -8,6 +8,12 @@ and lays it out:
   swept names in the order given, the last one fastest (`itertools.product` order). Setting `s`
   is the index in that product; names not swept keep their defaults (`PARAMS`; the confusion
   study's λ defaults to 0.5 as in the paper's Table I).
+- **Design points.** Instead of the product, `make_spec(design=...)` (`--design FILE.csv`,
+  `design:` in a study file) takes an explicit list of settings: one row per setting, one column
+  per name (`hapjax.studies.sweep.design`). The scenarios stay the outer loop; setting `s` is
+  then (scenario, row). Both forms reach `plan_sweep` as the spec's rows (`SweepSpec.rows()`),
+  so grouping, chunking, keys, resume and devices are the same code; a design that *is* a
+  product (every combination, in product order) is stored as that product, with identical files.
 - **Keys.** Explore: trial `t` of setting `s` uses `trial_keys(seed, [t], s)`, i.e.
   `fold_in(fold_in(key(seed), s), t)`. Confusion: `fold_in(fold_in(fold_in(key(seed), s), m), t)`
   for true material `m` (0-based). Keys depend on nothing else, so results do not depend on
@@ -37,7 +43,7 @@ streams the outputs setting by setting, so memory follows the chunk, not the tri
   (average recognition rate over all materials, Wilson intervals; empty beyond `samples`).
 - `trials/setting_{s:04d}.csv`: explore `scenario,trial,l,gamma,gamma_per_l,covered`;
   confusion `material,trial,decided_1,…` (1-based material numbers).
-- `line.png` or `heatmap.png` (`hapjax.io.plots.sweep`).
+- `line.png` or `heatmap.png` (`hapjax.io.plots.sweep`; none for a design that is not a product).
 """
 
 # The package's API: what a sweep is (spec), its layout (plan), running it (run), its files
@@ -45,8 +51,11 @@ streams the outputs setting by setting, so memory follows the chunk, not the tri
 
 from hapjax.studies.sweep.spec import (  # noqa: F401
     STUDIES, OUTPUTS, STUDY_DEFAULTS, DEFAULT_CHUNKS, DEFAULT_CHUNK, MAX_SEED, SWEEP_FORMAT,
-    EXPLORE_FIELDS, EXPLORE_COLUMNS, Z95, SETTING_ORDER, KEY_RULE, study_params, default_value,
+    EXPLORE_FIELDS, EXPLORE_COLUMNS, Z95, SETTING_ORDER, DESIGN_ORDER, KEY_RULE, study_params, default_value,
     check_study, param_for, parse_values, parse_set, check_int, SweepSpec, make_spec, list_params,
+)
+from hapjax.studies.sweep.design import (  # noqa: F401
+    DESIGN_FILE, read_design, parse_design, product_axes, design_text, write_design,
 )
 from hapjax.studies.sweep.plan import (  # noqa: F401
     Group, Plan, plan_sweep,
