@@ -154,6 +154,9 @@ def test_git_commit_tolerates_no_git(tmp_path, monkeypatch):
 
 
 def test_process_round_robin(tmp_path):
+    # process 0 creates the folder (the others wait at a barrier for it), then process 1
+    ChunkStore(tmp_path / "r", {"a": 1}, n_chunks=7, chunk_size=1, process_index=0,
+               process_count=3).prepare()
     s = ChunkStore(tmp_path / "r", {"a": 1}, n_chunks=7, chunk_size=1, process_index=1,
                    process_count=3)
     s.prepare()

@@ -113,20 +113,7 @@ def unpack(rec: np.ndarray) -> dict[str, np.ndarray]:
 
 # ----------------------------------------------------------------------------- processes
 
-def process_info() -> tuple[int, int]:
-    """(process_index, process_count) of JAX, (0, 1) if JAX is not importable or not set up."""
-    try:
-        import jax
-
-        return int(jax.process_index()), int(jax.process_count())
-    except Exception:  # pragma: no cover - jax is a dependency; keep the runner generic
-        return 0, 1
-
-
-def _barrier(name: str) -> None:  # pragma: no cover - multi-host only, untested here
-    from jax.experimental import multihost_utils
-
-    multihost_utils.sync_global_devices(name)
+from hapjax.engine.processes import barrier, process_info  # noqa: E402,F401 - re-exported
 
 
 # ----------------------------------------------------------------------------- the run folder
@@ -230,24 +217,40 @@ class ChunkStore:
 
     # -- writes
     def prepare(self, overwrite: bool = False) -> set[int]:
-        """Create or reopen the folder; returns the set of chunks already done (all processes)."""
-        state = self.check(overwrite)
-        if state == "overwrite":
-            self.clear()
-        self.chunk_dir.mkdir(parents=True, exist_ok=True)
-        if self.process_count == 1:
+        """Create or reopen the folder; returns the set of chunks already done (all processes).
+
+        With several processes: every process has checked the folder (`check`, no writes) when
+        it reaches the first barrier; process 0 alone then clears (overwrite), creates the
+        folder, removes stale temporary files and writes the config; after a second barrier
+        every process reads the done set and writes its own manifest.
+        """
+        multi = self.process_count > 1
+        barrier(f"hapjax-checked-{self.hash[:12]}", self.process_count)
+        self._ran: set[int] = set()
+        if self.process_index == 0:
+            state = self.check(overwrite)
+            if state == "overwrite":
+                self.clear()
+            self.chunk_dir.mkdir(parents=True, exist_ok=True)
             self.remove_temps()
-        self._done = self._done_from(self._manifests()) if state == "resume" else set()
-        self._mine = {i for i in self._done if self.mine(i)}
-        self._write_manifest()          # first, so that the folder is recognised as a run
-        cfg = self.out / CONFIG_FILE
-        text = dump_yaml(self.config)
-        if self.process_index == 0 and (not cfg.exists() or cfg.read_text() != text):
-            atomic_write_text(cfg, text)
+            self._done = self._done_from(self._manifests()) if state == "resume" else set()
+            self._mine = {i for i in self._done if self.mine(i)}
+            self._write_manifest()          # first, so that the folder is recognised as a run
+            cfg = self.out / CONFIG_FILE
+            text = dump_yaml(self.config)
+            if not cfg.exists() or cfg.read_text() != text:
+                atomic_write_text(cfg, text)
+        barrier(f"hapjax-prepared-{self.hash[:12]}", self.process_count)
+        if multi and self.process_index != 0:
+            self._done = self._done_from(self._manifests())
+            self._mine = {i for i in self._done if self.mine(i)}
+            self._write_manifest()
         return set(self._done)
 
     def remove_temps(self) -> None:
-        """Delete temporary files a killed run left behind (their final files were never made)."""
+        """Delete temporary files a killed run left behind (their final files were never made).
+
+        Called by process 0 only while no other process writes (between the prepare barriers)."""
         for d in (self.out, self.chunk_dir, self.out / "trials"):
             if d.is_dir():
                 for p in d.glob(".*.tmp"):
@@ -269,7 +272,9 @@ class ChunkStore:
 
     def _write_manifest(self) -> None:
         doc = {"format": FORMAT, "config_hash": self.hash, "n_chunks": self.n_chunks,
-               "chunk_size": self.chunk_size, "done": sorted(self._mine)}
+               "chunk_size": self.chunk_size, "done": sorted(self._mine),
+               "process": [self.process_index, self.process_count],
+               "ran": sorted(getattr(self, "_ran", ()))}
         atomic_write_text(self.manifest_path, json.dumps(doc, indent=1) + "\n")
 
     def save(self, i: int, arrays: dict[str, np.ndarray]) -> None:
@@ -282,6 +287,7 @@ class ChunkStore:
         atomic_write_bytes(self.chunk_path(i), buf.getvalue())
         self._done.add(i)
         self._mine.add(i)
+        self._ran.add(i)
         self._write_manifest()
 
     def load(self, i: int) -> dict[str, np.ndarray]:
@@ -295,14 +301,23 @@ class ChunkStore:
         return [i for i in range(self.n_chunks) if self.mine(i) and i not in self._done]
 
     def sync(self) -> set[int]:
-        """After all processes finished their chunks: wait for them and reread the done set."""
-        if self.process_count > 1:  # pragma: no cover - multi-host only
-            _barrier(f"hapjax-{self.hash[:16]}")
-        self._done = self._done_from(self._manifests())
+        """After every process ran its chunks: wait for them (a barrier) and reread the done set."""
+        barrier(f"hapjax-ran-{self.hash[:12]}", self.process_count)
+        docs = self._manifests()
+        self._done = self._done_from(docs)
         missing = sorted(set(range(self.n_chunks)) - self._done)
         if missing:
             raise HapjaxError(f"{self.out}: chunks {missing[:5]} are missing after the run")
         return set(self._done)
+
+    def chunks_per_process(self) -> list[int]:
+        """How many chunks each process of this run computed (not those found done), by index."""
+        counts = [0] * self.process_count
+        for d in self._manifests():
+            k, pc = d.get("process", [0, 1])
+            if pc == self.process_count and 0 <= k < pc:
+                counts[k] = len(d.get("ran", []))
+        return counts
 
 
 def run_chunks(store: ChunkStore, compute: Callable[[int], dict], sizes: Callable[[int], int],
@@ -325,7 +340,14 @@ def run_chunks(store: ChunkStore, compute: Callable[[int], dict], sizes: Callabl
     with tqdm(total=total, initial=done, unit="trial", desc=desc, disable=not progress,
               file=sys.stderr, dynamic_ncols=True, smoothing=0.1) as bar:
         for i in todo:
-            store.save(i, compute(i))
+            arrays = compute(i)
+            try:
+                store.save(i, arrays)
+            except OSError as e:
+                kept = len(store._done)
+                raise HapjaxError(
+                    f"cannot write chunk {i} to {store.chunk_dir} ({e.strerror or e}); the {kept} "
+                    "finished chunks are kept: fix that and rerun the same command to resume") from None
             bar.update(sizes(i))
 
 

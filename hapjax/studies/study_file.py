@@ -144,19 +144,26 @@ def load_study(path) -> Study:
     return parse_study(read_yaml(path), str(path))
 
 
-def prepare_study(study: Study, out=None, overwrite: bool = False):
+def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinator=None,
+                  num_processes=None, process_id=None):
     """Plan every sub-study and check every folder, writing nothing.
+
+    `coordinator`, `num_processes`, `process_id` (all three or none) join this process to a run
+    over several JAX processes first (see `hapjax.studies.sweep.run_sweep`).
 
     Returns:
       (top store, [(sub-study, plan, store), ...]).
     """
-    from hapjax.engine.runner import ChunkStore, process_info
+    from hapjax.engine.processes import check_args, join
+    from hapjax.engine.runner import ChunkStore
     from hapjax.studies.sweep import plan_sweep
 
+    check_args(coordinator, num_processes, process_id)
     out = out if out is not None else study.out
     if out is None:
         raise HapjaxError(f"{study.source}: no output folder: give --out or 'out:' in the file")
     out = Path(out)
+    pi, pc = join(coordinator, num_processes, process_id)
     plans = []
     for sub in study.subs:
         try:
@@ -167,7 +174,6 @@ def prepare_study(study: Study, out=None, overwrite: bool = False):
 
     config = {"format": STUDY_FORMAT, "hapjax": hapjax.__version__, "name": study.name,
               "studies": {sub.name: plan.config for sub, plan in plans}}
-    pi, pc = process_info()
     top = ChunkStore(out, config, n_chunks=0, process_index=pi, process_count=pc)
     top.check(overwrite)
     runs = []
@@ -179,14 +185,19 @@ def prepare_study(study: Study, out=None, overwrite: bool = False):
     return top, runs
 
 
-def run_study(path, out=None, quiet: bool = False, overwrite: bool = False) -> Path:
-    """Validate, run (or resume) every sub-study of a study file; returns the study folder."""
+def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
+              coordinator=None, num_processes=None, process_id=None) -> Path:
+    """Validate, run (or resume) every sub-study of a study file; returns the study folder.
+
+    `coordinator`, `num_processes`, `process_id`: split every sub-study's chunks over several
+    JAX processes (all three or none; see `hapjax.studies.sweep.run_sweep`)."""
     from hapjax.engine import runner
     from hapjax.studies.sweep import execute
 
     t0 = time.time()
     study = load_study(path)
-    top, runs = prepare_study(study, out, overwrite)
+    top, runs = prepare_study(study, out, overwrite, coordinator=coordinator,
+                              num_processes=num_processes, process_id=process_id)
     top.prepare(overwrite)
     walls = {}
     for sub, plan, store in runs:
@@ -196,6 +207,7 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False) -> P
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(
             top.hash, None, time.time() - t0,
-            {"study_file": str(path), "sub_wall_time_s": walls,
+            {"study_file": str(path), "sub_wall_time_s": walls, "processes": top.process_count,
              "sub_seeds": {sub.name: plan.spec.seed for sub, plan, _ in runs}}))
+    runner.barrier(f"hapjax-study-{top.hash[:12]}", top.process_count)
     return top.out

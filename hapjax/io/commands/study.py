@@ -13,13 +13,18 @@ def register(sub):
     p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out:')")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true", help="replace another run in the folder")
+    from hapjax.io.commands.sweep import add_process_args
+
+    add_process_args(p)
     p.set_defaults(func=run)
 
 
 def run(args):
     from hapjax.studies.study_file import run_study
 
-    out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite)
+    out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite,
+                    coordinator=args.coordinator, num_processes=args.num_processes,
+                    process_id=args.process_id)
     if not args.quiet:
         sys.stderr.write(f"hapjax: study {args.file} -> {out}\n")
     return 0

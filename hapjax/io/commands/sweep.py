@@ -11,7 +11,21 @@ EPILOG = """examples:
   hapjax sweep --list-params
 
 Rerun the same command after an interruption to resume; a different command into the same
---out is refused unless --overwrite."""
+--out is refused unless --overwrite.
+
+several JAX processes (hosts), one command each; chunk i runs on process i % P, process 0
+writes the outputs (the same files as one process; see docs/scaling.md):
+  hapjax sweep ... --coordinator host0:4321 --num-processes 2 --process-id 0 --out /shared/run
+  hapjax sweep ... --coordinator host0:4321 --num-processes 2 --process-id 1 --out /shared/run"""
+
+
+def add_process_args(p) -> None:
+    """--coordinator, --num-processes, --process-id (all three or none), for sweep and study."""
+    g = p.add_argument_group("several JAX processes (all three or none; see docs/scaling.md)")
+    g.add_argument("--coordinator", metavar="HOST:PORT",
+                   help="process 0's address; it listens on PORT")
+    g.add_argument("--num-processes", metavar="P", help="how many processes share the run")
+    g.add_argument("--process-id", metavar="K", help="this process, 0..P-1")
 
 
 def register(sub):
@@ -33,10 +47,12 @@ def register(sub):
     p.add_argument("--overwrite", action="store_true", help="replace another run in --out")
     p.add_argument("--out", metavar="DIR", help="output folder")
     p.add_argument("--list-params", action="store_true", help="print every parameter and exit")
+    add_process_args(p)
     p.set_defaults(func=run)
 
 
 def run(args):
+    from hapjax.engine.processes import check_args
     from hapjax.errors import HapjaxError
     from hapjax.studies.sweep import execute, list_params, make_spec, parse_set, prepare_sweep
 
@@ -46,13 +62,15 @@ def run(args):
     for opt in ("study", "trials", "out"):
         if getattr(args, opt) is None:
             raise HapjaxError(f"--{opt} is required (see `hapjax sweep --help`)")
+    procs = check_args(args.coordinator, args.num_processes, args.process_id)
     scen = None
     if args.scenario:
         scen = [s.strip() for a in args.scenario for s in a.split(",")]
     spec = make_spec(args.study, args.trials, [parse_set(s) for s in args.sets], scenarios=scen,
                      materials=args.materials, seed=args.seed)
-    plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite)
+    plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],
+                                num_processes=procs[1], process_id=procs[2])
     out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")
-    if not args.quiet:
+    if not args.quiet and store.process_index == 0:
         sys.stderr.write(f"hapjax: {plan.n_settings} settings × {spec.trials} trials -> {out}\n")
     return 0

@@ -108,16 +108,22 @@ class Executor:
 # ============================================================================ run
 
 def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overwrite: bool = False,
-                  n_devices: int | None = None):
+                  n_devices: int | None = None, *, coordinator: str | None = None,
+                  num_processes: int | None = None, process_id: int | None = None):
     """Plan a sweep (`plan_sweep`) and check its output folder, writing nothing.
+
+    `coordinator`, `num_processes`, `process_id` (all three or none) first join this process to
+    a run over several JAX processes (`hapjax.engine.processes.join`); each then computes the
+    chunks i with i % num_processes == process_id.
 
     Returns:
       (plan, store) ready for `execute`.
     """
-    from hapjax.engine.runner import ChunkStore, process_info
+    from hapjax.engine.processes import join
+    from hapjax.engine.runner import ChunkStore
 
+    pi, pc = join(coordinator, num_processes, process_id)
     plan = plan_sweep(spec, chunk, n_devices)
-    pi, pc = process_info()
     store = ChunkStore(Path(out), plan.config, n_chunks=len(plan.chunks), chunk_size=plan.chunk,
                        process_index=pi, process_count=pc)
     store.check(overwrite)
@@ -126,7 +132,8 @@ def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overw
 
 def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
             desc: str | None = None) -> Path:
-    """Run the pending chunks, then write results, trials, plots and provenance."""
+    """Run this process's pending chunks, then (process 0, once all are done) write results,
+    trials, plots and provenance; every process returns once the outputs are written."""
     from hapjax.engine import runner
 
     t0 = time.time()
@@ -144,16 +151,23 @@ def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
         runner.write_provenance(out, runner.provenance(
             store.hash, plan.spec.seed, time.time() - t0,
             {"chunk": plan.chunk, "chunk_shape": plan.pad, "chunks": len(plan.chunks),
-             "groups": len(plan.groups)}))
+             "groups": len(plan.groups), "processes": store.process_count,
+             "chunks_per_process": store.chunks_per_process()}))
+    runner.barrier(f"hapjax-written-{store.hash[:12]}", store.process_count)
     return out
 
 
 def run_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, quiet: bool = False,
-              overwrite: bool = False, n_devices: int | None = None) -> Path:
+              overwrite: bool = False, n_devices: int | None = None, *,
+              coordinator: str | None = None, num_processes: int | None = None,
+              process_id: int | None = None) -> Path:
     """Validate, run (or resume) and write one sweep into folder `out`, each chunk sharded over
-    `n_devices` local devices (default: all; the files do not depend on it)."""
-    plan, store = prepare_sweep(spec, out, chunk, overwrite, n_devices)
+    `n_devices` local devices (default: all; the files do not depend on it).
+
+    With `coordinator="HOST:PORT"`, `num_processes=P`, `process_id=k` (all three or none; call
+    it once in each of the P processes, before this process uses JAX) the chunks are split over
+    the processes, i % P == k, and process 0 writes the outputs: the same files as one process.
+    """
+    plan, store = prepare_sweep(spec, out, chunk, overwrite, n_devices, coordinator=coordinator,
+                                num_processes=num_processes, process_id=process_id)
     return execute(plan, store, overwrite=overwrite, quiet=quiet)
-
-
-
