@@ -63,8 +63,7 @@ BAD_YAML = {
     "nan": (lambda r: _mutate(r, 4, mu_E=float("nan")), ["mu_E", "nan", "not finite"]),
     "inf": (lambda r: _mutate(r, 4, mu_C=float("inf")), ["mu_C", "inf", "not finite"]),
     "not a number": (lambda r: _mutate(r, 1, mu_C="soft"), ["mu_C", "'soft'", "not a number"]),
-    "nine materials": (lambda r: r[:9], ["expected 10 materials", "found 9"]),
-    "eleven materials": (lambda r: r + [dict(r[0], name="granite")], ["expected 10 materials", "found 11"]),
+    "one material": (lambda r: r[:1], ["at least 2 materials", "found 1"]),
     "duplicate name": (lambda r: _mutate(r, 5, name="brick"), ["duplicate name", "'brick'"]),
 }
 
@@ -82,7 +81,7 @@ BAD_CSV = {
                      ["heat", "unknown column"]),
     "zero sigma": (lambda p: write_csv(p, _mutate(good_rows(), 7, sigma_C=0)), ["sigma_C", "'0'", "> 0", "silicone"]),
     "non-finite": (lambda p: write_csv(p, _mutate(good_rows(), 9, mu_E="inf")), ["mu_E", "'inf'", "not finite"]),
-    "wrong count": (lambda p: write_csv(p, good_rows()[:3]), ["expected 10 materials", "found 3"]),
+    "too few": (lambda p: write_csv(p, good_rows()[:1]), ["at least 2 materials", "found 1"]),
     "short line": (lambda p: p.write_text(",".join(COLUMNS) + "\nacrylic,1,2\n"), ["line 2", "3 fields"]),
     "empty": (lambda p: p.write_text(""), ["empty table"]),
 }

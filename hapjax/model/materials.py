@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -77,14 +78,27 @@ class MaterialTable:
         )
 
 
-def make_table(rows: list[dict], expected_n: int | None = 10, source: str = "table") -> MaterialTable:
-    """Validate rows (dicts with the five columns) and build a table.
+#: The fewest materials a table may have: a discontinuity and a task need two.
+MIN_MATERIALS = 2
+_MNAME = re.compile(r"^[Mm](\d+)$")
+
+
+def make_table(rows: list[dict], expected_n: int | None = None, source: str = "table") -> MaterialTable:
+    """Validate rows (dicts with the five columns) and build a table of N >= 2 materials.
+
+    Names must be distinct (ignoring case: tasks name materials case-insensitively) and a name
+    of the form M<k> must be the material's own number (M<k> in a task means material k).
+    `expected_n` asks for exactly that many (None: any N >= 2).
 
     Raises:
       HapjaxError naming the field and the value for any problem.
     """
+    if not isinstance(rows, list):
+        raise HapjaxError(f"{source}: expected a list of materials, got {type(rows).__name__}")
     if expected_n is not None and len(rows) != expected_n:
         raise HapjaxError(f"{source}: expected {expected_n} materials, found {len(rows)}")
+    if len(rows) < MIN_MATERIALS:
+        raise HapjaxError(f"{source}: at least {MIN_MATERIALS} materials are needed, found {len(rows)}")
     names = []
     vals = {k: [] for k in NUMERIC}
     for i, row in enumerate(rows):
@@ -100,8 +114,12 @@ def make_table(rows: list[dict], expected_n: int | None = 10, source: str = "tab
         name = str(row["name"]).strip()
         if not name:
             raise HapjaxError(f"{source}: material {i + 1}: empty name")
-        if name in names:
+        if name.lower() in (n.lower() for n in names):
             raise HapjaxError(f"{source}: material {i + 1}: duplicate name {name!r}")
+        m = _MNAME.match(name)
+        if m and int(m.group(1)) != i + 1:
+            raise HapjaxError(f"{source}: material {i + 1}: name {name!r} would mean material "
+                              f"{int(m.group(1))} in a task; use M{i + 1} or another name")
         names.append(name)
         for k in NUMERIC:
             raw = row[k]
@@ -155,8 +173,9 @@ def _rows_from_yaml(text: str, source: str) -> tuple[list[dict], dict]:
     return doc, meta
 
 
-def load_table(path: str | Path | None = None, expected_n: int | None = 10) -> MaterialTable:
-    """Load a material table from YAML (.yaml/.yml) or CSV; None loads the shipped default."""
+def load_table(path: str | Path | None = None, expected_n: int | None = None) -> MaterialTable:
+    """Load a material table of N >= 2 materials from YAML (.yaml/.yml) or CSV; None loads the
+    shipped default (the paper's ten). `expected_n`: require exactly that many."""
     if path is None:
         text = resources.files("hapjax.data").joinpath(DEFAULT_TABLE_RESOURCE).read_text()
         rows, _ = _rows_from_yaml(text, "default table")
