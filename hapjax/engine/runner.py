@@ -69,6 +69,36 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
+def check_out_folder(path, flag: str = "--out") -> Path:
+    """Refuse, writing nothing, an output folder that cannot be created or written.
+
+    Accepts an existing writable folder, or a path whose nearest existing parent is a writable
+    folder (`mkdir(parents=True)` will make the rest).
+
+    Raises:
+      HapjaxError: the path is empty, names an existing file, lies under a file, or the folder
+        (or the parent it would be created in) is not writable.
+    """
+    text = str(path)
+    if not text.strip():
+        raise HapjaxError(f"{flag} is empty: give an output folder")
+    p = Path(path)
+    if p.exists():
+        if not p.is_dir():
+            raise HapjaxError(f"{flag} {text!r} exists and is not a folder")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise HapjaxError(f"{flag} {text!r} is not writable")
+        return p
+    for parent in p.absolute().parents:
+        if parent.exists() or parent.is_symlink():
+            if not parent.is_dir():
+                raise HapjaxError(f"{flag} {text!r} cannot be created: {str(parent)!r} is not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise HapjaxError(f"{flag} {text!r} cannot be created: {str(parent)!r} is not writable")
+            break
+    return p
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -177,8 +207,7 @@ class ChunkStore:
           HapjaxError: the folder holds another run (or foreign files) and `overwrite` is False,
             or an unfinished run with a different chunk size.
         """
-        if self.out.exists() and not self.out.is_dir():
-            raise HapjaxError(f"--out {str(self.out)!r} exists and is not a folder")
+        check_out_folder(self.out)
         if not self.out.exists() or not any(self.out.iterdir()):
             return "new"
         if overwrite:
@@ -231,7 +260,11 @@ class ChunkStore:
             state = self.check(overwrite)
             if state == "overwrite":
                 self.clear()
-            self.chunk_dir.mkdir(parents=True, exist_ok=True)
+            try:
+                self.chunk_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise HapjaxError(f"--out {str(self.out)!r}: cannot create {str(self.chunk_dir)!r} "
+                                  f"({e.strerror or e})") from None
             self.remove_temps()
             self._done = self._done_from(self._manifests()) if state == "resume" else set()
             self._mine = {i for i in self._done if self.mine(i)}

@@ -100,6 +100,10 @@ def main(argv=None) -> int:
     except HapjaxError as e:
         sys.stderr.write(f"hapjax: error: {e}\n")
         return 2
+    except OSError as e:   # the environment (a full disk, a vanished folder): one line, not a traceback
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        sys.stderr.write(f"hapjax: error: {where}{e.strerror or e}\n")
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write("hapjax: interrupted; finished chunks are kept, rerun the same command to resume\n")
         return 130

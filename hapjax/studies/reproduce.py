@@ -237,8 +237,10 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
     from hapjax.io import report
     from hapjax.model.materials import load_table
 
+    from hapjax.engine.runner import check_out_folder
+
     cfg = cfg or ReproduceConfig()
-    out = Path(out)
+    out = check_out_folder(out)
     table = load_table(None)  # the paper's results on the shipped default table
     log = _Log(quiet)
     out.mkdir(parents=True, exist_ok=True)

@@ -48,6 +48,9 @@ def run(args):
     bad = [k for k in kernels if k not in ("fast", "incremental", "minor")]
     if bad:
         raise HapjaxError(f"--kernels: {', '.join(bad)} not allowed (allowed: fast, incremental, minor)")
+    from hapjax.engine.runner import check_out_folder
+
+    check_out_folder(args.out)
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
     if args.what in ("explore", "both"):

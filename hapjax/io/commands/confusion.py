@@ -94,14 +94,9 @@ def run(args):
     dirs = [_noise_dir(v) for v in noises]
     if len(set(dirs)) != len(dirs):
         raise HapjaxError(f"--noise={args.noise!r}: duplicate noise level")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise HapjaxError(f"--out={args.out!r} exists and is not a folder")
-    for parent in out.absolute().parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise HapjaxError(f"--out={args.out!r}: {str(parent)!r} is not a folder")
-            break
+    from hapjax.engine.runner import check_out_folder
+
+    out = check_out_folder(args.out)
     table = load_table(args.materials)
     if args.materials is None:
         meta = default_table_metadata()

@@ -50,12 +50,14 @@ def run(args):
     PARAMS["max_touches"].parse(args.max_touches)
     table = load_table(args.materials)
     sc = load_scenario(args.scenario, table, start=args.start, task=args.task)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from hapjax.engine.runner import check_out_folder
+
+    out = check_out_folder(args.out)
     # the visit map needs every touch, so keep the trace internally even without --trace
     run_ = simulate(sc, args.trials, table=table, fill=args.fill, tie=args.tie, noise=args.noise,
                     max_touches=args.max_touches, seed=args.seed, chunk=args.chunk, trace=True,
                     progress=not args.quiet)
+    out.mkdir(parents=True, exist_ok=True)
     _write(out / "trials.csv", run_.trials_csv())
     if args.trace:
         _write(out / "trace.csv", run_.trace_csv())

@@ -38,7 +38,11 @@ def plot_visits(ax, scenario, counts, title=None, fig=None):
     c = _xy(counts).astype(float)
     im = ax.imshow(c.T, origin="lower", cmap="magma", interpolation="nearest")
     b = _xy(np.asarray(scenario.benchmark))
-    ax.contour(b.T.astype(float), levels=[0.5], colors="cyan", linewidths=0.6)
+    if min(b.shape) >= 2:
+        ax.contour(b.T.astype(float), levels=[0.5], colors="cyan", linewidths=0.6)
+    else:   # a contour needs a 2×2 image: outline the benchmark voxels one by one instead
+        bx, by = np.nonzero(b)
+        ax.scatter(bx, by, s=60, marker="s", facecolors="none", edgecolors="cyan", linewidths=0.8)
     ax.set_xlabel("x (cm)")
     ax.set_ylabel("y (cm)")
     ax.set_title(title or f"Scenario {scenario.name}: visits")
