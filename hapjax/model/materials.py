@@ -87,7 +87,7 @@ def make_table(rows: list[dict], expected_n: int | None = None, source: str = "t
     """Validate rows (dicts with the five columns) and build a table of N >= 2 materials.
 
     Names must be distinct (ignoring case: tasks name materials case-insensitively) and a name
-    of the form M<k> must be the material's own number (M<k> in a task means material k).
+    of the form M<k> (k in 1..N) must be the material's own number (M<k> in a task means material k).
     `expected_n` asks for exactly that many (None: any N >= 2).
 
     Raises:
@@ -117,7 +117,7 @@ def make_table(rows: list[dict], expected_n: int | None = None, source: str = "t
         if name.lower() in (n.lower() for n in names):
             raise HapjaxError(f"{source}: material {i + 1}: duplicate name {name!r}")
         m = _MNAME.match(name)
-        if m and int(m.group(1)) != i + 1:
+        if m and int(m.group(1)) != i + 1 and 1 <= int(m.group(1)) <= len(rows):
             raise HapjaxError(f"{source}: material {i + 1}: name {name!r} would mean material "
                               f"{int(m.group(1))} in a task; use M{i + 1} or another name")
         names.append(name)
