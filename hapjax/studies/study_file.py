@@ -18,6 +18,11 @@ A study file (see `studies/noise.yaml`)::
         settings: {noise: "0:1:5", fill: [nearest, prior]}
         outputs: [results, trials, plot]
 
+A sub-study may give `design: FILE.csv` (explicit settings, `hapjax.studies.sweep.design`)
+instead of `settings`, or be a global sensitivity study (`method: sobol` or `morris`, with
+`parameters`, `base_samples`, `metrics`, … — `hapjax.studies.sensitivity`, `studies/global.yaml`):
+SALib draws the design, the sweep runs it, and the indices are written beside its results.
+
 Every sub-study is validated (keys, parameter names, types, ranges, files) and every output
 folder checked before anything is written. The study folder holds `config.yaml` (all sub-study
 configs), `provenance.json` and one run folder per sub-study (`hapjax.engine.runner` layout).
@@ -35,9 +40,12 @@ from hapjax.errors import HapjaxError
 STUDY_FORMAT = "hapjax-study/1"
 TOP_KEYS = ("name", "description", "out", "seed", "trials", "chunk", "materials", "scenarios",
             "studies")
-SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "trials", "seed",
-            "chunk", "outputs")
+SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "design", "trials", "seed",
+            "chunk", "outputs", "method", "parameters", "base_samples", "metrics", "second_order",
+            "levels", "resamples", "confidence")
 INHERITED = ("seed", "trials", "chunk", "materials", "scenarios")
+METHOD_ONLY = ("parameters", "base_samples", "metrics", "second_order", "levels", "resamples",
+               "confidence")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -80,6 +88,7 @@ class SubStudy:
     name: str
     spec: object          # SweepSpec
     chunk: int | None
+    method: object = None  # GlobalMethod (hapjax.studies.sensitivity) or None
 
 
 @dataclass
@@ -126,48 +135,89 @@ def parse_study(doc: dict, source: str = "study") -> Study:
         outputs = sub.get("outputs")
         if outputs is not None and not isinstance(outputs, list):
             raise HapjaxError(f"{where}: outputs={outputs!r} must be a list (results, trials, plot)")
+        method = None
         try:
-            spec = make_spec(sub["study"], kw["trials"], list(settings.items()),
-                             scenarios=kw["scenarios"], materials=kw["materials"],
-                             seed=0 if kw["seed"] is None else kw["seed"], outputs=outputs)
+            seed = check_int("seed", 0 if kw["seed"] is None else kw["seed"], 0)
+            sets, design = list(settings.items()), sub.get("design")
+            if design is not None and not isinstance(design, str):
+                raise HapjaxError(f"design={design!r} must be a CSV file path")
+            if "method" in sub:
+                method, sets, design = _global(sub, settings, seed)
+            else:
+                extra = [k for k in sub if k in METHOD_ONLY]
+                if extra:
+                    raise HapjaxError(f"{extra[0]!r} needs 'method' (sobol or morris)")
+            spec = make_spec(sub["study"], kw["trials"], sets, scenarios=kw["scenarios"],
+                             materials=kw["materials"], seed=seed, outputs=outputs, design=design)
             chunk = None if kw["chunk"] is None else check_int("chunk", kw["chunk"], 1)
         except HapjaxError as e:
             raise HapjaxError(f"{where}: {e}") from None
-        subs.append(SubStudy(name=name, spec=spec, chunk=chunk))
+        subs.append(SubStudy(name=name, spec=spec, chunk=chunk, method=method))
     out = doc.get("out")
     if out is not None and not isinstance(out, str):
         raise HapjaxError(f"{source}: out={out!r} must be a folder path")
     return Study(source=source, name=str(doc.get("name", Path(source).stem)), out=out, subs=subs)
 
 
+def _global(sub: dict, settings: dict, seed: int):
+    """A `method:` sub-study: its GlobalMethod and its sample as a design (SALib draws it)."""
+    from hapjax.studies import sensitivity
+    from hapjax.studies.sweep import check_study, parse_values
+
+    study = check_study(sub["study"])
+    if "design" in sub:
+        raise HapjaxError("'design' and 'method' exclude each other (the method draws the design)")
+    m = sensitivity.parse_method(sub, study, seed)
+    fixed = {}
+    for name, raw in settings.items():
+        if name in m.names:
+            raise HapjaxError(f"settings.{name}: {name!r} is varied by the method (in 'parameters')")
+        vals = parse_values(name, raw, study)
+        if len(vals) != 1:
+            raise HapjaxError(f"settings.{name}={raw!r}: a {m.method} study holds the other "
+                              "parameters fixed: give one value")
+        fixed[name] = vals[0]
+    names, rows = sensitivity.design_rows(m, sensitivity.sample(m), fixed)
+    return m, [], (names, rows)
+
+
 def load_study(path) -> Study:
     return parse_study(read_yaml(path), str(path))
 
 
-def prepare_study(study: Study, out=None, overwrite: bool = False):
+def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinator=None,
+                  num_processes=None, process_id=None):
     """Plan every sub-study and check every folder, writing nothing.
+
+    `coordinator`, `num_processes`, `process_id` (all three or none) join this process to a run
+    over several JAX processes first (see `hapjax.studies.sweep.run_sweep`).
 
     Returns:
       (top store, [(sub-study, plan, store), ...]).
     """
-    from hapjax.engine.runner import ChunkStore, process_info
+    from hapjax.engine.processes import check_args, join
+    from hapjax.engine.runner import ChunkStore
     from hapjax.studies.sweep import plan_sweep
 
+    check_args(coordinator, num_processes, process_id)
     out = out if out is not None else study.out
     if out is None:
         raise HapjaxError(f"{study.source}: no output folder: give --out or 'out:' in the file")
     out = Path(out)
+    pi, pc = join(coordinator, num_processes, process_id)
     plans = []
     for sub in study.subs:
         try:
-            plans.append((sub, plan_sweep(sub.spec, sub.chunk)))
+            plan = plan_sweep(sub.spec, sub.chunk)
         except HapjaxError as e:
             raise HapjaxError(f"{study.source}: studies.{sub.name}: {e}") from None
+        if sub.method is not None:
+            plan.config["method"] = sub.method.config()
+        plans.append((sub, plan))
     import hapjax
 
     config = {"format": STUDY_FORMAT, "hapjax": hapjax.__version__, "name": study.name,
               "studies": {sub.name: plan.config for sub, plan in plans}}
-    pi, pc = process_info()
     top = ChunkStore(out, config, n_chunks=0, process_index=pi, process_count=pc)
     top.check(overwrite)
     runs = []
@@ -179,23 +229,33 @@ def prepare_study(study: Study, out=None, overwrite: bool = False):
     return top, runs
 
 
-def run_study(path, out=None, quiet: bool = False, overwrite: bool = False) -> Path:
-    """Validate, run (or resume) every sub-study of a study file; returns the study folder."""
+def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
+              coordinator=None, num_processes=None, process_id=None) -> Path:
+    """Validate, run (or resume) every sub-study of a study file; returns the study folder.
+
+    `coordinator`, `num_processes`, `process_id`: split every sub-study's chunks over several
+    JAX processes (all three or none; see `hapjax.studies.sweep.run_sweep`)."""
     from hapjax.engine import runner
     from hapjax.studies.sweep import execute
 
     t0 = time.time()
     study = load_study(path)
-    top, runs = prepare_study(study, out, overwrite)
+    top, runs = prepare_study(study, out, overwrite, coordinator=coordinator,
+                              num_processes=num_processes, process_id=process_id)
     top.prepare(overwrite)
     walls = {}
     for sub, plan, store in runs:
         t1 = time.time()
         execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name)
+        if sub.method is not None and store.process_index == 0:
+            from hapjax.studies.sensitivity import finish
+
+            finish(sub.method, plan, store.out, plot="plot" in plan.spec.outputs)
         walls[sub.name] = round(time.time() - t1, 3)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(
             top.hash, None, time.time() - t0,
-            {"study_file": str(path), "sub_wall_time_s": walls,
+            {"study_file": str(path), "sub_wall_time_s": walls, "processes": top.process_count,
              "sub_seeds": {sub.name: plan.spec.seed for sub, plan, _ in runs}}))
+    runner.barrier(f"hapjax-study-{top.hash[:12]}", top.process_count)
     return top.out
