@@ -108,7 +108,7 @@ def test_fast_equals_dense_random_ties_noise(runs):
 
 
 # ---------------------------------------------------------------- (2) replay with the reference
-def replay(table, sc, path, e, c, l, fill, params=None):
+def replay(table, sc, path, e, c, l, fill, params=None, tol=TOL):
     """Check every touch j ≥ 1 against the reference score from the history up to j − 1.
 
     Returns (n_checked, n_argmax_differs, worst_gap, failures) where a failure is a touch whose
@@ -133,7 +133,7 @@ def replay(table, sc, path, e, c, l, fill, params=None):
             n += 1
             if R.argmax_first(sc_ref) != v:
                 differs += 1
-            if gap > TOL:
+            if gap > tol:
                 failures.append((j, tuple(path[j]), gap, tuple(np.unravel_index(R.argmax_first(sc_ref), shape))))
         loglik[v] += R.log_likelihood(t, e[j], c[j])
         if visit[v] < 0:

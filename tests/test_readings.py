@@ -29,6 +29,11 @@ REPO = Path(__file__).resolve().parents[1]
 KNN3 = str(REPO / "examples" / "my_reading.py") + ":knn3"
 NEW = ("nearest-face", "nearest-decay", "nearest-all", "decay-omega", KNN3)
 REF_NAME = {KNN3: "knn3"}
+#: Replay tolerance (log score). `nearest-all` spreads a visited voxel's U over its whole Voronoi
+#: cell, so many unvisited voxels carry a near-certain U ≈ 1e-6, at the maps' clip: there float32's
+#: exp(log p) of the most likely material rounds to 1 and H loses that term (U 9.46e-7 against
+#: 1.004e-6 in float64 in the case that failed at 1e-4; 3·log of that is 0.013 in the score).
+REPLAY_TOL = {"nearest-all": 0.05}
 POLICIES = ("random-neighbour", "greedy-uncertain", "edge-oracle")
 H, B = 40, 3
 
@@ -91,7 +96,8 @@ def test_replay_against_reference(runs, table, scenarios, reading, record_proper
         run = runs(name, reading)
         for i in range(run.n):
             l = int(run.l[i])
-            n, differs, _, failures = replay(table, scenarios[name], run.path[i], run.e[i], run.c[i], l, ref)
+            n, differs, _, failures = replay(table, scenarios[name], run.path[i], run.e[i], run.c[i], l, ref,
+                                             tol=REPLAY_TOL.get(ref, 1e-4))
             assert not failures, f"{name}/{reading} trial {i}: off the reference argmax: {failures[:3]}"
             tot, dif = tot + n, dif + differs
     record_property("replay", f"{ref}: reference argmax differs at {dif}/{tot} touches (near ties)")
@@ -239,3 +245,25 @@ def test_cli_reading_and_policy_and_fill_alias(tmp_path, capsys):
                  "--out", str(tmp_path / "x")]) == 2
     assert "disagree" in capsys.readouterr().err
     assert hapjax.simulate("I", 2, fill="prior", max_touches=6).config.reading == "prior"
+
+
+def test_sweep_over_readings_and_policies(tmp_path, capsys):
+    """`reading`, `policy` and `u_sigma` sweep like any parameter: one results row per setting with
+    their columns; `fill` and `reading` together are refused."""
+    import csv
+
+    out = tmp_path / "s"
+    rc = main(["sweep", "--study", "explore", "--scenario", "I", "--trials", "2", "--quiet",
+               "--set", f"reading=nearest,{KNN3}", "--set", "policy=pi_tar,edge-oracle",
+               "--set", "max_touches=6", "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert [(r["reading"].rpartition(":")[2], r["policy"]) for r in rows] == [
+        ("nearest", "pi_tar"), ("nearest", "edge-oracle"), ("knn3", "pi_tar"), ("knn3", "edge-oracle")]
+    assert float(rows[1]["gamma_per_l_mean"]) == 0.0          # the oracle stays on the benchmark
+    rc = main(["sweep", "--study", "explore", "--trials", "2", "--set", "fill=prior", "--set", "reading=nearest",
+               "--out", str(tmp_path / "both")])
+    assert rc == 2 and "not both" in capsys.readouterr().err and not (tmp_path / "both").exists()
+    rc = main(["sweep", "--study", "explore", "--trials", "2", "--set", "reading=nope.py:f",
+               "--out", str(tmp_path / "bad")])
+    assert rc == 2 and "no such file" in capsys.readouterr().err and not (tmp_path / "bad").exists()

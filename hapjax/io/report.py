@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from dataclasses import asdict
 
 import numpy as np
@@ -41,8 +43,65 @@ def _f(x, n=2):
     return f"{x:.{n}f}"
 
 
-def render(cfg, results: dict) -> str:
-    """Markdown report from the JSON results of the reproduce stages."""
+def _why_l_section(ladder, out_dir) -> list[str]:
+    """REPORT's "Why l is twice the paper's": the ladder (stage `ladder`) and, when the readings
+    study has been run into this folder, its table."""
+    if not ladder:
+        return []
+    L = ["## Why l is twice the paper's\n",
+         "Under `nearest` the path follows the edge closely (Γ/l below the paper's) but takes about twice "
+         "its touches. The mechanism, the *ladder*: after the path steps forward on one side of the edge, "
+         "the unvisited voxel it left behind across the edge has known contrast on both sides, so its Sobel "
+         "response is the highest of the voxels not yet touched, and the next touch goes there — two touches "
+         f"per cm of edge. In trial 0 of Scenario I ({ladder['l']} touches over {ladder.get('edge_columns', '?')} "
+         f"columns x of the 30 cm edge), {ladder['crossings']} of its {ladder['steps']} steps cross the edge, "
+         f"{ladder['crossings_at_max_S']} of them to the untouched voxel of highest S. The Sobel at a voxel "
+         "ignores the voxel's own Ω, so no fill of Ω alone removes the step: one touch per cm needs the voxel "
+         "flanked by visited ones discouraged through U or I — the wider readings of U below.\n"]
+    if ladder.get("figure_touch") is not None:
+        L.append("![ladder](figures/ladder_S.png)\n")
+    csv_path = None if out_dir is None else Path(out_dir) / "studies" / "readings" / "compare" / "results.csv"
+    if csv_path is None or not csv_path.exists():
+        L.append("The readings study (`hapjax study studies/readings.yaml`, written to "
+                 "`studies/readings/` under this folder) compares every reading and policy; it has not been "
+                 "run into this folder.\n")
+        return L
+    import csv
+
+    from hapjax.io.plots.readings import setting_label
+
+    rows = list(csv.DictReader(open(csv_path)))
+    by = {}
+    for r in rows:
+        by.setdefault(setting_label(r), {})[r["scenario"]] = r
+    trials = rows[0]["trials"] if rows else "?"
+    L.append(f"Every reading and policy of the readings study ({trials} trials a setting, "
+             "[results.csv](studies/readings/compare/results.csv), "
+             "[figure](studies/readings/compare/l_vs_gamma_per_l.png)); mean l and Γ/l (cm), the paper's "
+             "Table II means in the first row:\n")
+    L.append("| setting | I: l | I: Γ/l | II: l | II: Γ/l | III: l | III: Γ/l |")
+    L.append("|---|---|---|---|---|---|---|")
+    paper = {"I": (31.2, 0.2), "II": (50.2, 0.6), "III": (47.2, 0.2)}
+    L.append("| **paper** | " + " | ".join(f"{paper[n][0]} | {paper[n][1]}" for n in ("I", "II", "III")) + " |")
+    for lab, per in by.items():
+        cells = []
+        for n in ("I", "II", "III"):
+            r = per.get(n)
+            cells += ([_f(float(r["l_mean"]), 1), _f(float(r["gamma_per_l_mean"]), 3)] if r else ["", ""])
+        L.append(f"| {lab} | " + " | ".join(cells) + " |")
+    both = [lab for lab, per in by.items()
+            if all(n in per and abs(float(per[n]["l_mean"]) / paper[n][0] - 1) <= 0.15
+                   and float(per[n]["gamma_per_l_mean"]) <= paper[n][1] for n in ("I", "II", "III"))]
+    L.append("\nSettings with l within 15 % of the paper's *and* Γ/l at or below it in all three scenarios: "
+             + (", ".join(f"`{b}`" for b in both) if both else "none") + ". `edge-oracle` knows the map: "
+             "its l is the lower bound under the stop rule.\n")
+    L.append("![readings](studies/readings/compare/l_vs_gamma_per_l.png)\n")
+    return L
+
+
+def render(cfg, results: dict, out_dir=None) -> str:
+    """Markdown report from the JSON results of the reproduce stages (`out_dir`: the folder it is
+    written to, where the readings study's results are looked for)."""
     L = []
     quick = cfg.explore_trials < 1000
     L.append("# hapjax: reproduction of Martins, Ferreira & Dias (IROS 2014)\n")
@@ -180,6 +239,8 @@ def render(cfg, results: dict) -> str:
                      "has Ω = 0.5, so the frontier between touched and untouched voxels is as salient as the "
                      "true edge and the path spreads along the frontier.\n")
         L.append("![Fig. 7 nearest](figures/fig7_scenarios_nearest.png) ![Fig. 7 prior](figures/fig7_scenarios_prior.png)\n")
+
+    L += _why_l_section(results.get("ladder"), out_dir)
 
     L.append("## Model figures\n")
     L.append("![Fig. 8](figures/fig8_model.png)\n")

@@ -102,7 +102,7 @@ def _cold(fn):
 def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
             batches=(64, 256, 1024), kernels=("fast", "incremental"), dense_trials: int = 8,
             numpy_trials: int = 3, repeats: int = 3, max_touches: int = 100, seed: int = 0,
-            progress=None, root: Path | None = None) -> list[dict]:
+            progress=None, root: Path | None = None, readings=(), reading_trials: int = 1024) -> list[dict]:
     """Touches per second of each kernel and batch size (plus the dense and NumPy baselines).
 
     Args:
@@ -112,6 +112,8 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
       kernels: which of 'fast', 'incremental' to measure at every batch size.
       dense_trials: trials (one batch) of the dense kernel; 0 to skip.
       numpy_trials: trials of the NumPy loop; 0 to skip (skipped outside a repository checkout).
+      readings: other readings (names or FILE.py:NAME) to time on the generic kernel, one row
+        each (kernel `generic/NAME`) at the middle batch size, `reading_trials` trials.
 
     Returns:
       One row per configuration: kernel, batch, trials, touches, median_s, touches_per_s,
@@ -132,6 +134,11 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
     configs = [(k, b) for b in sorted(batches) for k in kernels]
     if n_dev > 1 and "fast" in kernels:   # the fast kernel under shard_map over every device
         configs += [(f"fast/{n_dev}dev", b) for b in sorted(batches) if b % n_dev == 0]
+    cfgs = {}
+    for r in readings:
+        k = "generic/" + r.rpartition(":")[2]
+        configs.append((k, sorted(batches)[len(batches) // 2]))
+        cfgs[k] = ExploreConfig(r, horizon=max_touches)
     if dense_trials:
         configs.append(("dense", dense_trials))
     mesh = None
@@ -142,15 +149,17 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         tab_r, sc_r = replicate((table, sc), mesh)
     calls, touches, compile_s, rss = {}, {}, {}, {}
     for k, b in configs:
-        n = dense_trials if k == "dense" else trials
+        n = dense_trials if k == "dense" else reading_trials if k in cfgs else trials
         nb = -(-n // b)
         keys = [ex.trial_keys(seed, np.arange(i * b, (i + 1) * b)) for i in range(nb)]
         p = ex.broadcast_params(params, b)
         tab, scn, m_k, kern = table, sc, None, k
-        if "/" in k:
+        if k in cfgs:
+            kern = "fast"                 # run_batch sends a configuration it cannot window to generic
+        elif "/" in k:
             keys, p, tab, scn, m_k, kern = shard_batch(keys, mesh), shard_batch(p, mesh), tab_r, sc_r, mesh, "fast"
         t0 = time.perf_counter()
-        compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfg, False, kern, m_k).compile()
+        compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfgs.get(k, cfg), False, kern, m_k).compile()
         compile_s[(k, b)] = time.perf_counter() - t0
 
         def run(compiled=compiled, keys=keys, p=p, tab=tab, scn=scn):
@@ -187,7 +196,8 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
     for kb in list(calls) + ([("numpy", 1)] if ref is not None else []):
         k, b = kb
         rows.append(dict(timestamp=stamp, study="explore", scenario=scenario, fill=fill, kernel=k, batch=b,
-                         trials=(numpy_trials if k == "numpy" else dense_trials if k == "dense" else trials),
+                         trials=(numpy_trials if k == "numpy" else dense_trials if k == "dense"
+                                 else reading_trials if k in cfgs else trials),
                          work=touches[kb], repeats=repeats, median_s=round(med[kb], 5),
                          all_s=" ".join(f"{t:.4f}" for t in times[kb]), per_s=round(rate[kb], 1),
                          compile_s=round(compile_s.get(kb, 0.0), 2), peak_rss_mb=round(rss.get(kb, _peak_rss_mb()), 1),

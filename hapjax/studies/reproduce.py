@@ -214,8 +214,48 @@ def stage_animation(cfg, out: Path, table, log) -> dict:
     return {"files": files}
 
 
+def stage_ladder(cfg, out: Path, table, log) -> dict:
+    """The ladder behind Table II's l: trial 0 of Scenario I under `nearest`, replayed with the
+    dense reference; how often the next touch crosses the edge to the voxel of highest S, and
+    the S map at the first such step after the path has settled on the edge (figure)."""
+    from hapjax.io.animate import replay_maps
+    from hapjax.io.plots.readings import plot_ladder
+    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.scenarios import load_scenario
+
+    sc = load_scenario("I", table)
+    z = np.load(out / "explore" / "nearest" / "I" / "trial0.npz")
+    path, l = z["path"], int(z["l"])
+    _, _, Om, S, _, _ = replay_maps(table, sc, ExploreParams().as_arrays(), ExploreConfig("nearest"),
+                                    path, z["e"], z["c"], l)
+    m = np.asarray(sc.materials)
+    cross, at_max, first = 0, 0, None
+    unvisited = np.ones(m.shape, bool)
+    for j in range(l - 1):
+        unvisited[tuple(path[j])] = False
+        a, b = tuple(path[j]), tuple(path[j + 1])
+        crosses = bool(m[a] != m[b])
+        is_max = bool(unvisited[b] and S[j][b] >= S[j][unvisited].max())   # the best S not yet touched
+        cross += int(crosses)
+        at_max += int(crosses and is_max)
+        if first is None and j >= 6 and crosses and is_max:
+            first = j
+    res = {"trial": 0, "l": l, "crossings": cross, "crossings_at_max_S": at_max, "steps": l - 1,
+           "edge_columns": int(len({int(p[0]) for p in path[:l]})), "figure_touch": first}
+    if first is not None:
+        edge = m[:, :, 0] == int(np.asarray(sc.task)[0])
+        _save_fig(plot_ladder, out / "figures" / "ladder_S.png", S[first][:, :, 0], Om[first][:, :, 0],
+                  path[:first + 1, :2], path[first + 1, :2], edge,
+                  title=f"Scenario I, nearest, trial 0 after touch {first} (dashed: the true edge)\nnext target: "
+                        f"the untouched voxel across the edge, S = {S[first][tuple(path[first + 1])]:.2f}, "
+                        "the highest of the voxels not yet touched")
+    log(f"  ladder: {cross} of {l - 1} steps cross the edge, {at_max} of them to the untouched voxel of highest S")
+    return res
+
+
 STAGES = (("materials", stage_materials), ("confusion", stage_confusion), ("noise", stage_noise),
-          ("explore", stage_explore), ("figures", stage_figures), ("animation", stage_animation))
+          ("explore", stage_explore), ("figures", stage_figures), ("ladder", stage_ladder),
+          ("animation", stage_animation))
 
 
 class _Log:
@@ -263,7 +303,7 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
         _atomic_write(out / "data" / f"{name}.json", json.dumps(res, indent=1, sort_keys=True) + "\n")
         _atomic_write(marker, json.dumps({"hash": h, "result": res, "seconds": times[name]}) + "\n")
         log(f"    {name}: {times[name]:.1f} s")
-    _atomic_write(out / "REPORT.md", report.render(cfg, results))
+    _atomic_write(out / "REPORT.md", report.render(cfg, results, out))
     _atomic_write(out / "provenance.json", json.dumps(_provenance(cfg, times), indent=1) + "\n")
     log(f"wrote {out}/REPORT.md")
     return results

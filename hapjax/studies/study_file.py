@@ -40,7 +40,7 @@ from hapjax.errors import HapjaxError
 STUDY_FORMAT = "hapjax-study/1"
 TOP_KEYS = ("name", "description", "out", "seed", "trials", "chunk", "materials", "scenarios",
             "studies")
-SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "design", "trials", "seed",
+SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "design", "figure", "trials", "seed",
             "chunk", "outputs", "method", "parameters", "base_samples", "metrics", "second_order",
             "levels", "resamples", "confidence")
 INHERITED = ("seed", "trials", "chunk", "materials", "scenarios")
@@ -89,6 +89,11 @@ class SubStudy:
     spec: object          # SweepSpec
     chunk: int | None
     method: object = None  # GlobalMethod (hapjax.studies.sensitivity) or None
+    figure: str | None = None  # an extra figure of the results (FIGURES)
+
+
+#: Extra figures a sub-study may ask for (`figure:`), drawn from its results.csv.
+FIGURES = ("paper_table2",)
 
 
 @dataclass
@@ -150,9 +155,12 @@ def parse_study(doc: dict, source: str = "study") -> Study:
             spec = make_spec(sub["study"], kw["trials"], sets, scenarios=kw["scenarios"],
                              materials=kw["materials"], seed=seed, outputs=outputs, design=design)
             chunk = None if kw["chunk"] is None else check_int("chunk", kw["chunk"], 1)
+            figure = sub.get("figure")
+            if figure is not None and (figure not in FIGURES or sub["study"] != "explore"):
+                raise HapjaxError(f"figure={figure!r} is not allowed (allowed for explore: {', '.join(FIGURES)})")
         except HapjaxError as e:
             raise HapjaxError(f"{where}: {e}") from None
-        subs.append(SubStudy(name=name, spec=spec, chunk=chunk, method=method))
+        subs.append(SubStudy(name=name, spec=spec, chunk=chunk, method=method, figure=figure))
     out = doc.get("out")
     if out is not None and not isinstance(out, str):
         raise HapjaxError(f"{source}: out={out!r} must be a folder path")
@@ -251,6 +259,10 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
             from hapjax.studies.sensitivity import finish
 
             finish(sub.method, plan, store.out, plot="plot" in plan.spec.outputs)
+        if sub.figure == "paper_table2" and store.process_index == 0:
+            from hapjax.io.plots.readings import plot_against_paper
+
+            plot_against_paper(store.out / "results.csv", store.out / "l_vs_gamma_per_l.png")
         walls[sub.name] = round(time.time() - t1, 3)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(

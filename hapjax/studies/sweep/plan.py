@@ -128,7 +128,11 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
                   "samples": np.array([f["samples"] for f in full], np.int32)}
 
     # static groups, in order of first appearance
-    keys = [((s["scenario"], f["fill"], f["tie"]) if spec.study == "explore" else ())
+    # `fill` is the older name of `reading`: whichever is swept names the group's reading
+    if "fill" in swept and "reading" in swept:
+        raise HapjaxError("sweep `reading` or `fill` (its older name), not both")
+    rkey = "fill" if "fill" in swept else "reading"
+    keys = [((s["scenario"], f[rkey], f["tie"], f["policy"]) if spec.study == "explore" else ())
             for s, f in zip(settings, full)]
     order: dict = {}
     for s, k in enumerate(keys):

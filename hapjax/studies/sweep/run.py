@@ -70,20 +70,23 @@ class Executor:
         return (self._explore if self.plan.spec.study == "explore" else self._confusion)(i)
 
     def _explore(self, i: int) -> dict:
+        import jax
         import jax.numpy as jnp
+
+        from hapjax.studies.simulate import check_finite_maps
 
         from hapjax.engine import kernels as explore
         from hapjax.model.params import ExploreConfig
 
         p = self.plan
         g, n, sid, _, t = self.items(i)
-        sc, fill, tie = p.groups[g].key
+        sc, reading, tie, policy = p.groups[g].key
         params = ExploreParams(**{f: jnp.asarray(p.values[f][sid]) for f in EXPLORE_FIELDS})
         keys = _keys2(p.spec.seed, sid, t)
         params, keys = shard_batch((params, keys), self.mesh)
-        res = explore.run_batch(self.table, self.scenarios[sc], params, keys,
-                                config=ExploreConfig(fill=fill, tie=tie, horizon=p.horizon),
-                                mesh=self.mesh)
+        config = ExploreConfig(reading, tie=tie, horizon=p.horizon, policy=policy)
+        res = explore.run_batch(self.table, self.scenarios[sc], params, keys, config=config, mesh=self.mesh)
+        check_finite_maps(jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res), config, t[:n])
         return {"l": np.asarray(res.l, np.int32)[:n],
                 "gamma": np.asarray(res.gamma, np.float32)[:n],
                 "gamma_per_l": np.asarray(res.gamma_per_l, np.float32)[:n],

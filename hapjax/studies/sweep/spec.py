@@ -81,6 +81,8 @@ def parse_values(name: str, raw, study: str) -> tuple:
         items = list(raw)
         if any(isinstance(x, (list, tuple, dict)) for x in items):
             raise HapjaxError(f"{name}={raw!r}: values must be scalars (allowed: {p.allowed()})")
+    elif isinstance(raw, str) and ":" in raw and p.kind == "reading":
+        items = [x for x in raw.split(",")]          # FILE.py:NAME holds a colon, not a range
     elif isinstance(raw, str) and ":" in raw:
         if p.kind == "choice":
             raise HapjaxError(f"{name}={raw!r}: a range start:stop:num needs a numeric parameter "
