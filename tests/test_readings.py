@@ -7,7 +7,6 @@ readings loaded from a file (and refused with one line when they are wrong).
 from __future__ import annotations
 
 import dataclasses
-import textwrap
 from pathlib import Path
 
 import numpy as np
