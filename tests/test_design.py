@@ -125,8 +125,8 @@ def test_design_static_columns_group_and_chunking_does_not_matter(tmp_path):
                            scenarios=["I", "III"])
     plan = sweep.plan_sweep(spec, chunk=3, n_devices=2)
     assert plan.n_settings == 8 and plan.horizon == 12
-    assert [g.key for g in plan.groups] == [(0, "prior", "first"), (0, "nearest", "first"),
-                                            (1, "prior", "first"), (1, "nearest", "first")]
+    assert [g.key for g in plan.groups] == [(0, "prior", "first", "pi_tar"), (0, "nearest", "first", "pi_tar"),
+                                            (1, "prior", "first", "pi_tar"), (1, "nearest", "first", "pi_tar")]
     assert list(plan.groups[0].settings) == [0, 2] and plan.settings[5]["noise"] == 0.6
     a = sweep.run_sweep(spec, tmp_path / "a", chunk=3, quiet=True)
     b = sweep.run_sweep(spec, tmp_path / "b", chunk=4, quiet=True)

@@ -148,8 +148,8 @@ def test_setting_order_groups_and_horizon():
     assert s[1]["max_touches"] == 9 and s[2]["noise"] == 1.0 and s[4]["fill"] == "prior"
     assert s[8]["scenario"] == 1
     assert plan.horizon == 9
-    assert [g.key for g in plan.groups] == [(0, "nearest", "first"), (0, "prior", "first"),
-                                            (1, "nearest", "first"), (1, "prior", "first")]
+    assert [g.key for g in plan.groups] == [(0, "nearest", "first", "pi_tar"), (0, "prior", "first", "pi_tar"),
+                                            (1, "nearest", "first", "pi_tar"), (1, "prior", "first", "pi_tar")]
     assert all(len(g.settings) == 4 for g in plan.groups)
     # 4 settings × 3 trials = 12 items per group, chunks of 4, padded shape 4
     assert len(plan.chunks) == 4 * 3 and plan.pad == 4

@@ -20,7 +20,7 @@ and lays it out:
   `--chunk`, the device count or resumption.
 - **Groups.** Numeric parameters are traced: every numeric value × trial of a group is one item
   of a flat batch axis of `ExploreParams` leaves and keys. Static choices split the settings into
-  groups, one compile each: explore groups by (scenario, fill, tie) — the scenario because
+  groups, one compile each: explore groups by (scenario, reading, tie, policy) — the scenario because
   `run_batch` takes one scenario (same-shape scenarios reuse the compile) — and every group
   shares one horizon, the largest `max_touches` of the sweep (`max_touches` itself stays traced:
   a trial stops at its own value). Confusion has one group, compiled for the largest `samples`
