@@ -107,27 +107,44 @@ def nearest_all(x: ReadingInputs, params) -> ReadingMaps:
     return ReadingMaps(x.omega[x.nearest], x.U[x.nearest])
 
 
-def decayed_log_post(x: ReadingInputs, sigma):
-    """log p with p = w·p_n + (1 − w)/N, p_n the posterior of the nearest visited voxel,
-    w = exp(−d²/(2σ²)) (d = 0, w = 1 and p = its own posterior at a visited voxel): (V, N)."""
-    N = x.log_post.shape[-1]
-    log_w = -x.d2_nearest / (2.0 * sigma * sigma)
-    log_1mw = jnp.log(-jnp.expm1(log_w))                       # −inf where w = 1
-    return jnp.logaddexp(log_w[:, None] + x.log_post_nearest, (log_1mw - math.log(N))[:, None])
+def decayed_post(x: ReadingInputs, sigma):
+    """p = w·p_n + (1 − w)/N, p_n the posterior of the nearest visited voxel, w = exp(−d²/(2σ²))
+    (d = 0, w = 1 and p = its own posterior at a visited voxel): probabilities, (N, V) — material
+    first, so that `entropy_u` and `omega_of` run along the voxels (docs/performance.md)."""
+    N = x.log_post_nearest.shape[-1]
+    w = jnp.exp(-x.d2_nearest / (2.0 * sigma * sigma))
+    return w[None, :] * jnp.exp(x.log_post_nearest.T) + ((1.0 - w) / N)[None, :]
+
+
+def entropy_u(pT):
+    """U = H(p)/log N of probabilities pT (N, V), material first; 0·log 0 = 0
+    (eq:uncertainty_level_cell_v). The sum over materials is N adds of (V,) rows, which XLA:CPU
+    vectorises along V (a reduction over the minor axis of 10 fused the logs into scalar code)."""
+    h = jnp.zeros(pT.shape[1:], pT.dtype)
+    for k in range(pT.shape[0]):
+        q = pT[k]
+        h = h - jnp.where(q > 0.0, q * jnp.log(jnp.where(q > 0.0, q, 1.0)), 0.0)
+    return h / math.log(pT.shape[0])
+
+
+def omega_of(pT, a, b):
+    """Ω of probabilities pT (N, V), on `target.omega`'s grid (eq:omegaDetermination)."""
+    pa, pb = jnp.take(pT, a, axis=0), jnp.take(pT, b, axis=0)
+    return jnp.round(((1.0 - (pb - pa)) * 0.5) * tar.OMEGA_GRID) / tar.OMEGA_GRID
 
 
 def nearest_decay(x: ReadingInputs, params) -> ReadingMaps:
     """SPEC variant `nearest-decay` (σ = params.u_sigma): Ω as `nearest`; U of every voxel is
-    H(p)/log N of p = w·p_n + (1 − w)/N (`decayed_log_post`)."""
-    return ReadingMaps(x.omega[x.nearest], tar.uncertainty(decayed_log_post(x, params.u_sigma)))
+    H(p)/log N of p = w·p_n + (1 − w)/N (`decayed_post`)."""
+    return ReadingMaps(x.omega[x.nearest], entropy_u(decayed_post(x, params.u_sigma)))
 
 
 def decay_omega(x: ReadingInputs, params) -> ReadingMaps:
     """`decay-omega` (σ = params.u_sigma): Ω and U both from p = w·p_n + (1 − w)/N, so an
     unvisited voxel's Ω fades from its nearest visited voxel's toward 0.5 with distance."""
-    lp = decayed_log_post(x, params.u_sigma)
-    omega = jnp.where(x.visited, x.omega, tar.omega(lp, x.task[0], x.task[1]))
-    return ReadingMaps(omega, jnp.where(x.visited, x.U, tar.uncertainty(lp)))
+    p = decayed_post(x, params.u_sigma)
+    omega = jnp.where(x.visited, x.omega, omega_of(p, x.task[0], x.task[1]))
+    return ReadingMaps(omega, jnp.where(x.visited, x.U, entropy_u(p)))
 
 
 BUILTIN = {

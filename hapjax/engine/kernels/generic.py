@@ -121,14 +121,18 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         S = maps.S if maps.S is not None else jnp.zeros((0,), jnp.float32)
         return maps.omega.astype(jnp.float32), maps.U.astype(jnp.float32), S.astype(jnp.float32)
 
-    def score_and_pick(p, key, LI_table, j, s: GenericState, active, maps):
-        """One trial: S (the Sobel of Ω unless the reading set it), the log densities, the policy."""
-        omega_map, U_map, S = maps
-        v = s.target
+    def saliency_and_inhibition(LI_table, s: GenericState, maps):
+        """One trial: S (the Sobel of Ω unless the reading set it) and log P(I|O) around ô."""
+        omega_map, _, S = maps
         if S.shape[0] != V:
             S = tar.saliency(omega_map.reshape(shape)).reshape(-1) if wants_S else jnp.zeros_like(omega_map)
+        return S, _window_at(LI_table, unflatten(s.target, shape), shape).reshape(-1)
+
+    def score_and_pick(p, key, j, s: GenericState, active, maps, S, LI):
+        """One trial: the log densities and the policy's pick."""
+        omega_map, U_map, _ = maps
+        v = s.target
         finite = jnp.all(jnp.isfinite(omega_map)) & jnp.all(jnp.isfinite(U_map)) & jnp.all(jnp.isfinite(S))
-        LI = _window_at(LI_table, unflatten(v, shape), shape).reshape(-1)
         LU = tar.log_beta(U_map, p.beta_U_a, p.beta_U_b)
         LS = tar.log_beta(S, p.beta_S_a, p.beta_S_b) if wants_S else jnp.zeros_like(LU)
         px = PolicyInputs(LI=LI, LU=LU, LS=LS, visited=s.first_visit < BIG,
@@ -145,7 +149,10 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         # fusion with a gather inside runs as scalar code (docs/performance.md)
         x = dataclasses.replace(x, log_post_nearest=_materialize(x.log_post_nearest, j >= 0))
         maps = _materialize(jax.vmap(read)(params, x), j >= 0)
-        s = jax.vmap(score_and_pick, in_axes=(0, 0, 0, None, 0, 0, 0))(params, keys, LI_tables, j, s, active, maps)
+        # S and log P(I|O) apart from the log densities: the Sobel's shifted reads and the
+        # table's dynamic slice in one loop fusion with them ran as scalar code
+        S, LI = _materialize(jax.vmap(saliency_and_inhibition)(LI_tables, s, maps), j >= 0)
+        s = jax.vmap(score_and_pick, in_axes=(0, 0, None, 0, 0, 0, 0, 0))(params, keys, j, s, active, maps, S, LI)
         return s, ((v, ec, active) if trace else None)
 
     (l, gamma, n_cov, ys), s = _run_steps(step, init, H, trace, return_state=True)
