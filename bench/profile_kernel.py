@@ -78,7 +78,7 @@ def main(argv=None):
         for line in plane.lines:
             for ev in line.events:
                 # control flow (while, conditional, call) spans the kernels inside it: leaves only
-                if ev.name in meta and not re.match(r"(while|conditional|call)\b", ev.name):
+                if ev.name in meta and not re.match(r"(while|conditional|cond|call)\b", ev.name):
                     per_kernel[ev.name] += ev.duration_ns
     if not per_kernel:
         sys.exit("no XLA kernel events found in the trace (is --xla_cpu_enable_xprof_traceme supported?)")

@@ -12,15 +12,40 @@ as three kernels that compute the same trials touch for touch (the tests hold th
 kernel works and what it costs: docs/performance.md.
 """
 
-from hapjax.engine.kernels.batch import KERNEL_NAMES, broadcast_params, run_batch, trial_keys  # noqa: F401
+from hapjax.engine.kernels.batch import (  # noqa: F401
+    KERNEL_NAMES,
+    broadcast_params,
+    run_batch,
+    trial_keys,
+)
 from hapjax.engine.kernels.bounds import (  # noqa: F401
-    S_BINS, _tile_shape, box_sq_distance, log_beta_sup, raise_tile_max_saliency, sup_bin, tile_boxes,
-    tiles_of, widen_tile_bounds, with_neighbours,
+    S_BINS,
+    _tile_shape,
+    box_sq_distance,
+    log_beta_sup,
+    raise_tile_max_saliency,
+    sup_bin,
+    tile_boxes,
+    tiles_of,
+    widen_tile_bounds,
+    with_neighbours,
 )
 from hapjax.engine.kernels.common import (  # noqa: F401
-    BLOCK, TrialResult, flat_index, log_inhibition, log_inhibition_table, max_sq_distance, offsets_sq,
-    touch_normals, unflatten,
+    BLOCK,
+    TrialResult,
+    flat_index,
+    log_inhibition,
+    log_inhibition_table,
+    max_sq_distance,
+    offsets_sq,
+    touch_normals,
+    unflatten,
 )
 from hapjax.engine.kernels.dense import dense_maps, trial_dense  # noqa: F401
 from hapjax.engine.kernels.incremental import trial  # noqa: F401
-from hapjax.engine.kernels.window import PROOF_MARGIN, WINDOW_RADII, trials_window, window_fits  # noqa: F401
+from hapjax.engine.kernels.window import (  # noqa: F401
+    PROOF_MARGIN,
+    WINDOW_RADII,
+    trials_window,
+    window_fits,
+)

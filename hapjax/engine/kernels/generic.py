@@ -16,8 +16,18 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
-from hapjax.engine.kernels.common import (TrialResult, _finish, _materialize, _run_steps, _touch_common,
-                                          _window_at, flat_index, log_inhibition_table, offsets_sq, unflatten)
+from hapjax.engine.kernels.common import (
+    TrialResult,
+    _finish,
+    _materialize,
+    _run_steps,
+    _touch_common,
+    _window_at,
+    flat_index,
+    log_inhibition_table,
+    offsets_sq,
+    unflatten,
+)
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable

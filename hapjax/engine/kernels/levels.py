@@ -1,0 +1,135 @@
+"""The window kernel's static layout: the window levels around ô (one flat block per trial), the
+tiles of the grid, the padding of log P(U|O), the table of squared distances and the refine slots
+(`window_layout`). Everything here is decided at trace time from the grid, the configuration and
+the batch size; the kernel itself is `hapjax.engine.kernels.window`."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hapjax.engine.kernels.bounds import _tile_shape, tile_axes, tile_boxes
+from hapjax.engine.kernels.common import max_sq_distance
+from hapjax.errors import HapjaxError
+from hapjax.model.params import ExploreConfig
+
+#: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
+#: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
+WINDOW_RADII = (6, 14)
+
+
+@dataclass(frozen=True)
+class WindowLevel:
+    """Static layout of the window of half-width r around ô, as one flat block per trial.
+
+    The block is the window plus a one-voxel halo on each spatial axis (z dropped on a
+    one-voxel-thick grid), flattened in C order so that every pass over it runs along one long
+    minor axis. Entry k of its Sobel (`target.saliency_of_flat`) is at flat block position
+    k + Σ strides; entries on the halo's columns are junk and get log P(I|O) = −∞.
+    """
+
+    rr: tuple             # half-width per axis, clipped to the grid
+    d2_out: int | None    # smallest squared distance outside the window (None: covers the grid)
+    Wb: tuple             # block shape (window + halo) over the spatial axes
+    st: tuple             # its C-order strides
+    n_out: int            # Sobel outputs of the flat block
+    od2: np.ndarray       # (n_out,) squared offset from ô of each output (0 on junk)
+    junk: jax.Array       # (n_out,) halo columns
+    voff: jax.Array       # (n_out,) flat voxel offset from ô
+    ext: tuple = ()       # padding of log P(U|O) beyond this block's halo, per axis
+    lsz: tuple = ()       # the slice of padded log P(U|O) read for the block
+    lo: int = 0           # where the block's outputs start in that slice
+
+
+def _window_level(r, shape):
+    """`WindowLevel` of half-width r (`ext`, `lsz`, `lo` are set by `window_layout`)."""
+    X, Y, Z = shape
+    two_d = Z == 1
+    sd = 2 if two_d else 3
+    rr = tuple(min(r, s - 1) for s in shape)
+    outside = [(q + 1) ** 2 for q, s in zip(rr, shape) if q < s - 1]
+    Wb = tuple(2 * q + 3 for q in rr[:sd])
+    st = tuple(int(np.prod(Wb[i + 1:])) for i in range(sd))
+    n_out = int(np.prod(Wb)) - 2 * sum(st)
+    idx = np.stack(np.unravel_index(np.arange(n_out) + sum(st), Wb), -1)        # (n_out, sd)
+    junk = np.any((idx[:, 1:] == 0) | (idx[:, 1:] == np.asarray(Wb[1:]) - 1), axis=-1)
+    off = idx - 1 - np.asarray(rr[:sd])                                          # offset from ô
+    if two_d:
+        off = np.concatenate([off, np.zeros((n_out, 1), int)], -1)
+    return WindowLevel(rr=rr, d2_out=min(outside) if outside else None, Wb=Wb, st=st, n_out=n_out,
+                       od2=np.where(junk, 0, np.sum(off**2, -1)), junk=jnp.asarray(junk),
+                       voff=jnp.asarray((off[:, 0] * Y + off[:, 1]) * Z + off[:, 2], jnp.int32))
+
+
+@dataclass(frozen=True)
+class WindowLayout:
+    """Everything static about a batch: grid, reading, tiles, window levels, slots (`window_layout`)."""
+
+    shape: tuple
+    horizon: int
+    nearest: bool         # the `nearest` reading (else `prior`)
+    config: ExploreConfig
+    B: int                # trials in the batch
+    two_d: bool           # one voxel thick: z dropped from windows and tiles
+    tsh: tuple            # tile side per axis
+    T: tuple              # tiles per axis
+    Tq: tuple             # the tile grid over the axes with several tiles
+    tiles: tuple          # (lo, hi) of each tile, (n_tiles, 3) int32
+    halos: tuple          # (lo, hi) of each tile with its neighbour tiles
+    levels: tuple         # WindowLevel, widening
+    wide_enough: bool     # the last level covers the grid: no full-grid fallback
+    pw: tuple             # padding of log P(U|O) per axis (the widest window's halo)
+    Psh: tuple            # padded shape of log P(U|O)
+    YZ: int               # the fill's and keys' row length: (X, Y·Z) per trial
+    d2_vals: np.ndarray   # the squared distances that occur on the grid
+    at_np: np.ndarray     # any d² -> index of the smallest tabled one ≥ it
+    at: jax.Array         # the same, as one int32 array for the kernels
+    slots: tuple          # slot count of each refine level
+
+    @property
+    def V(self):
+        return int(np.prod(self.shape))
+
+
+def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> WindowLayout:
+    """The static layout of a batch of B trials on `shape` under `config`."""
+    X, Y, Z = shape
+    two_d = Z == 1
+    if list(radii) != sorted(radii):
+        raise HapjaxError(f"window radii must increase, got {radii}")
+    levels = []
+    for r in radii:
+        levels.append(_window_level(r, shape))
+        if levels[-1].d2_out is None:
+            break                   # this window always covers the grid: no wider level
+    wide_enough = levels[-1].d2_out is None
+    # log P(U|O) is kept padded by the widest window's halo, −∞ outside the grid
+    pw = tuple(0 if (two_d and i == 2) else q + 1 for i, q in enumerate(levels[-1].rr))
+    Psh = tuple(s + 2 * w for s, w in zip(shape, pw))
+
+    def block_geometry(L):
+        ext = tuple(0 if (two_d and i == 2) else w - (q + 1) for i, (w, q) in enumerate(zip(pw, L.rr)))
+        lsz = (L.Wb[0] - 2,) + L.Wb[1:] + ((1,) if two_d else ())
+        return dataclasses.replace(L, ext=ext, lsz=lsz, lo=sum(L.st) - L.st[0])
+
+    nearest = config.fill == "nearest"
+    # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
+    # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
+    n_more = len(levels) - 1 + (0 if wide_enough else 1)
+    slots = tuple(min(B, max(2, B // ((16 if nearest else 8) * 4**i))) for i in range(n_more))
+    # log P(I|O) is tabled at the squared distances that occur on the grid: `at[k]` is the index
+    # of the smallest one ≥ k (k's own where k occurs; else the suffix max from there is the sup
+    # over distances ≥ k)
+    d2_vals = np.unique(np.add.outer(np.add.outer(np.arange(X) ** 2, np.arange(Y) ** 2), np.arange(Z) ** 2))
+    at_np = np.searchsorted(d2_vals, np.arange(max_sq_distance(shape) + 1))
+    tlo, thi, T = tile_boxes(shape)
+    nlo, nhi, _ = tile_boxes(shape, halo=True)
+    return WindowLayout(
+        shape=tuple(shape), horizon=config.horizon, nearest=nearest, config=config, B=B, two_d=two_d,
+        tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
+        levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
+        YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots)
