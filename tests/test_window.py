@@ -243,8 +243,13 @@ def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
         assert np.all(np.isfinite(np.asarray(t))), shape
 
 
+#: Ŝ is a difference of Ω values on Ω's grid of 2^-20 (`target.omega`), so it is 0 or ≥ 2^-20,
+#: never a float32 subnormal — which XLA:CPU flushes to zero (`s > 0` is false for 1e-45).
+_NOT_SUBNORMAL = st.floats(0.0, 1.0).filter(lambda s: s == 0.0 or s >= float(np.finfo(np.float32).tiny))
+
+
 @settings(max_examples=60, deadline=None)
-@given(s=st.floats(0.0, 1.0), a=st.floats(0.2, 6.0), b=st.floats(0.2, 6.0))
+@given(s=_NOT_SUBNORMAL, a=st.floats(0.2, 6.0), b=st.floats(0.2, 6.0))
 def test_sup_table_bounds_the_sup(s, a, b):
     """The fast kernel's tile bound reads sup log P(S|O,T) on [0, Ŝ] from a table at bin
     `sup_bin(Ŝ)`: that grid point is ≥ Ŝ (0 only for Ŝ = 0), so the value bounds the exact sup
