@@ -8,8 +8,10 @@ Reimplements Martins, Ferreira & Dias (IROS 2014). The public API is importable 
     counts = hapjax.confusion_counts(table, 400)          # Table I
     hapjax.reproduce("results")                           # every published result
 
-Submodules: `perception` (π_per), `target` (π_tar), `explore` (the trial kernels), `params`,
-`materials`, `scenarios`, `confusion`, `sweep`, `runner`, `reproduce`, `plots`.
+Packages: `model` (the paper's equations: perception π_per, target π_tar, readings, policies,
+params, materials, scenarios), `engine` (the trial kernels, random streams, chunked runs,
+devices and processes), `studies` (simulate, confusion, sweeps, YAML studies, sensitivity,
+reproduce, calibrate, bench), `io` (CLI, plots, report).
 """
 
 __version__ = "0.1.0"
