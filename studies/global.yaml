@@ -22,7 +22,7 @@ studies:
     description: Sobol' first-order, total and second-order indices of the eight π_tar parameters
     study: explore
     method: sobol
-    base_samples: 256            # 256 × 18 = 4608 settings a scenario (1024 does not fit 15 min on 2 CPU cores)
+    base_samples: 1024           # 1024 × 18 = 18,432 settings a scenario: 98 M touches, 18 min on the 2-core CPU
     parameters:                  # 0.5× … 2× the defaults
       alpha: [1.005, 1.02]       # α − 1 = 0.01 × (0.5 … 2)
       beta: [4.5, 18.0]
