@@ -105,3 +105,29 @@ def get_policy(name: str) -> Callable:
         return POLICIES[name]
     except KeyError:
         raise HapjaxError(f"policy {name!r} is not allowed (allowed: {', '.join(POLICIES)})") from None
+
+
+def policy_saliency(omega, S, shape, policy: str):
+    """The S a policy scores: the reading's own S, else the Sobel of Ω (eq:ssDetermination) for a
+    policy that reads S, else zeros (not computed)."""
+    if S is not None:
+        return S
+    if policy in USES_SALIENCY:
+        return tar.saliency(omega.reshape(shape)).reshape(-1)
+    return jnp.zeros_like(omega)
+
+
+def pick(params, config, shape, LI, omega, U, S, visited, covered_padded, benchmark, coords, last, key, j):
+    """One trial's next target under `config.policy` from the reading's maps (flat (V,)) and
+    log P(I|O) (`LI`), and whether the maps were finite: (int32 flat index, bool).
+
+    `covered_padded`: the stop rule's (X+2, Y+2, Z+2) coverage grid; `key`: the trial's key."""
+    finite = jnp.all(jnp.isfinite(omega)) & jnp.all(jnp.isfinite(U)) & jnp.all(jnp.isfinite(S))
+    LU = tar.log_beta(U, params.beta_U_a, params.beta_U_b)
+    LS = (tar.log_beta(S, params.beta_S_a, params.beta_S_b) if config.policy in USES_SALIENCY
+          else jnp.zeros_like(LU))
+    px = PolicyInputs(LI=LI, LU=LU, LS=LS, visited=visited, covered=covered_padded[1:-1, 1:-1, 1:-1].reshape(-1),
+                      benchmark=benchmark, coords=coords, last=last, key=jax.random.fold_in(key, j),
+                      random_ties=config.tie == "random", shape=shape)
+    return get_policy(config.policy)(px), finite
+

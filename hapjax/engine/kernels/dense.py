@@ -21,7 +21,7 @@ from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
-from hapjax.model.policies import USES_SALIENCY, PolicyInputs, get_policy
+from hapjax.model.policies import pick, policy_saliency
 from hapjax.model.readings import ReadingInputs, as_maps, get_reading
 from hapjax.model.scenarios import Scenario
 
@@ -104,19 +104,11 @@ def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, conf
     shape = scenario.shape
     x = dense_inputs(scenario, loglik, visit_time, last, config.horizon)
     maps = as_maps(get_reading(config.reading)(x, params))
-    wants_S = config.policy in USES_SALIENCY
-    S = maps.S if maps.S is not None else (tar.saliency(maps.omega.reshape(shape)).reshape(-1) if wants_S
-                                           else jnp.zeros_like(maps.omega))
-    finite = jnp.all(jnp.isfinite(maps.omega)) & jnp.all(jnp.isfinite(maps.U)) & jnp.all(jnp.isfinite(S))
+    S = policy_saliency(maps.omega, maps.S, shape, config.policy)
     dv = (x.coords - x.coords[last]).astype(jnp.float32)
     I = tar.inhibition(jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape), params.alpha, params.beta)
-    LU = tar.log_beta(maps.U, params.beta_U_a, params.beta_U_b)
-    px = PolicyInputs(LI=tar.log_beta(I, params.beta_I_a, params.beta_I_b), LU=LU,
-                      LS=tar.log_beta(S, params.beta_S_a, params.beta_S_b) if wants_S else jnp.zeros_like(LU),
-                      visited=x.visited, covered=covered[1:-1, 1:-1, 1:-1].reshape(-1),
-                      benchmark=scenario.benchmark.reshape(-1), coords=x.coords, last=last,
-                      key=jax.random.fold_in(key, j), random_ties=config.tie == "random", shape=shape)
-    return get_policy(config.policy)(px), finite
+    return pick(params, config, shape, tar.log_beta(I, params.beta_I_a, params.beta_I_b), maps.omega, maps.U, S,
+                x.visited, covered, scenario.benchmark.reshape(-1), x.coords, last, key, j)
 
 
 def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: jax.Array,

@@ -32,7 +32,7 @@ from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
-from hapjax.model.policies import USES_SALIENCY, PolicyInputs, get_policy
+from hapjax.model.policies import get_policy, pick, policy_saliency
 from hapjax.model.readings import BIG, ReadingInputs, as_maps, get_reading
 from hapjax.model.scenarios import Scenario
 
@@ -81,8 +81,8 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
     shape = scenario.shape
     V, N, H, B = scenario.materials.size, table.n, config.horizon, keys.shape[0]
     a, b = scenario.task[0], scenario.task[1]
-    reading, policy = get_reading(config.reading), get_policy(config.policy)
-    wants_S = config.policy in USES_SALIENCY
+    reading = get_reading(config.reading)
+    get_policy(config.policy)                 # a bad name fails before tracing the trial
     d2_table = offsets_sq(shape)
     coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)
     bench = scenario.benchmark.reshape(-1)
@@ -132,24 +132,17 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         return maps.omega.astype(jnp.float32), maps.U.astype(jnp.float32), S.astype(jnp.float32)
 
     def saliency_and_inhibition(LI_table, s: GenericState, maps):
-        """One trial: S (the Sobel of Ω unless the reading set it) and log P(I|O) around ô."""
+        """One trial: the S the policy scores and log P(I|O) around ô."""
         omega_map, _, S = maps
-        if S.shape[0] != V:
-            S = tar.saliency(omega_map.reshape(shape)).reshape(-1) if wants_S else jnp.zeros_like(omega_map)
+        S = policy_saliency(omega_map, S if S.shape[0] == V else None, shape, config.policy)
         return S, _window_at(LI_table, unflatten(s.target, shape), shape).reshape(-1)
 
     def score_and_pick(p, key, j, s: GenericState, active, maps, S, LI):
         """One trial: the log densities and the policy's pick."""
         omega_map, U_map, _ = maps
-        v = s.target
-        finite = jnp.all(jnp.isfinite(omega_map)) & jnp.all(jnp.isfinite(U_map)) & jnp.all(jnp.isfinite(S))
-        LU = tar.log_beta(U_map, p.beta_U_a, p.beta_U_b)
-        LS = tar.log_beta(S, p.beta_S_a, p.beta_S_b) if wants_S else jnp.zeros_like(LU)
-        px = PolicyInputs(LI=LI, LU=LU, LS=LS, visited=s.first_visit < BIG,
-                          covered=s.covered[1:-1, 1:-1, 1:-1].reshape(-1), benchmark=bench, coords=coords,
-                          last=v, key=jax.random.fold_in(key, j), random_ties=config.tie == "random",
-                          shape=shape)
-        return dataclasses.replace(s, target=policy(px), bad=s.bad | (active & ~finite))
+        nxt, finite = pick(p, config, shape, LI, omega_map, U_map, S, s.first_visit < BIG, s.covered, bench,
+                           coords, s.target, key, j)
+        return dataclasses.replace(s, target=nxt, bad=s.bad | (active & ~finite))
 
     def step(s: GenericState, j):
         v = s.target
