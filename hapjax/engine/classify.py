@@ -11,9 +11,14 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from hapjax.engine.rng import bits_to_normal, is_threefry, raw_key_data, threefry2x32, trial_bits
+from hapjax.engine.rng import (
+    bits_to_normal,
+    is_threefry,
+    raw_key_data,
+    threefry2x32,
+    trial_bits,
+)
 from hapjax.model.materials import MaterialTable
-
 
 # ============================================================================ the classifier
 

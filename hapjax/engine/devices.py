@@ -41,7 +41,8 @@ def batch_mesh(n_devices: int | None = None):
 def shard_batch(tree, mesh):
     """`tree`'s leaves, split along their leading axis over the mesh."""
     import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
 
     return jax.device_put(tree, NamedSharding(mesh, P("batch")))
 
@@ -49,6 +50,7 @@ def shard_batch(tree, mesh):
 def replicate(tree, mesh):
     """`tree`'s leaves, a copy on every device of the mesh."""
     import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
 
     return jax.device_put(tree, NamedSharding(mesh, P()))

@@ -16,8 +16,6 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-
-
 _UINT32 = np.uint32
 
 

@@ -112,6 +112,19 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def csv_text(header, rows, field=str) -> str:
+    """CSV text (\n line ends) of a header and rows, each cell written by `field`."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for r in rows:
+        w.writerow([field(x) for x in r])
+    return buf.getvalue()
+
+
 def config_hash(config: dict) -> str:
     """sha256 of the canonical JSON of `config` (sorted keys; lists keep their order)."""
     blob = json.dumps(config, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
@@ -147,7 +160,6 @@ def unpack(rec: np.ndarray) -> dict[str, np.ndarray]:
 # ----------------------------------------------------------------------------- processes
 
 from hapjax.engine.processes import barrier, process_info  # noqa: E402,F401 - re-exported
-
 
 # ----------------------------------------------------------------------------- the run folder
 

@@ -10,8 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hapjax.model import perception as per
 from hapjax.engine.kernels import dense_maps, flat_index
+from hapjax.model import perception as per
 
 
 def replay_maps(table, scenario, params, config, path_xyz, e, c, l):

@@ -51,8 +51,8 @@ import optax
 from scipy.stats import chi2, norm, qmc
 
 from hapjax.model.materials import MATERIAL_NAMES, NUMERIC, MaterialTable
-from hapjax.studies.confusion import paper_confusion, row_freq, row_tv  # noqa: F401
 from hapjax.model.perception import classify_trial, noisy_std
+from hapjax.studies.confusion import paper_confusion, row_freq, row_tv  # noqa: F401
 
 #: Samples per trial in the paper's second table (k = 0 … 4).
 K_SAMPLES = 5

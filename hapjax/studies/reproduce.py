@@ -91,8 +91,8 @@ def _csv(rows: list[list]) -> str:
 
 
 def stage_materials(cfg, out: Path, table, log) -> dict:
-    from hapjax.model.materials import default_table_metadata
     from hapjax.io.plots.perception import plot_gaussians
+    from hapjax.model.materials import default_table_metadata
 
     _atomic_write(out / "materials.csv", table.to_csv())
     meta = default_table_metadata()
@@ -101,10 +101,14 @@ def stage_materials(cfg, out: Path, table, log) -> dict:
 
 
 def stage_confusion(cfg, out: Path, table, log) -> dict:
-    from hapjax.studies.calibrate import recognition
-    from hapjax.studies.confusion import paper_confusion, row_tv
-    from hapjax.studies.confusion import confusion_counts, format_confusion_csv
     from hapjax.io.plots.perception import plot_confusion_pair
+    from hapjax.studies.calibrate import recognition
+    from hapjax.studies.confusion import (
+        confusion_counts,
+        format_confusion_csv,
+        paper_confusion,
+        row_tv,
+    )
 
     paper = (paper_confusion(1), paper_confusion(5))
     res = {}
@@ -131,8 +135,8 @@ def stage_confusion(cfg, out: Path, table, log) -> dict:
 
 
 def stage_noise(cfg, out: Path, table, log) -> dict:
-    from hapjax.studies.confusion import confusion_counts, wilson_interval
     from hapjax.io.plots.perception import plot_noise_bars
+    from hapjax.studies.confusion import confusion_counts, wilson_interval
 
     counts = np.asarray(confusion_counts(table, cfg.noise_trials, samples=(1, 5), noises=cfg.noise_levels,
                                          seed=cfg.seed, progress=log.progress))
@@ -155,8 +159,8 @@ def stage_noise(cfg, out: Path, table, log) -> dict:
 def stage_explore(cfg, out: Path, table, log) -> dict:
     import matplotlib.pyplot as plt
 
-    from hapjax.studies.simulate import PAPER_MEANS, simulate, table2_rows
     from hapjax.io.plots.explore import figure_scenarios
+    from hapjax.studies.simulate import PAPER_MEANS, simulate, table2_rows
 
     res = {}
     for fill in FILLS:
@@ -187,8 +191,8 @@ def stage_explore(cfg, out: Path, table, log) -> dict:
 
 
 def stage_figures(cfg, out: Path, table, log) -> dict:
-    from hapjax.model.params import ExploreParams
     from hapjax.io.plots.model import plot_model
+    from hapjax.model.params import ExploreParams
 
     _save_fig(plot_model, out / "figures" / "fig8_model.png", ExploreParams())
     return {}
@@ -274,10 +278,9 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
     Returns:
       {stage: its JSON result}.
     """
+    from hapjax.engine.runner import check_out_folder
     from hapjax.io import report
     from hapjax.model.materials import load_table
-
-    from hapjax.engine.runner import check_out_folder
 
     cfg = cfg or ReproduceConfig()
     out = check_out_folder(out)

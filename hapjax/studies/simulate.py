@@ -19,9 +19,15 @@ from importlib import resources
 import jax
 import numpy as np
 
-from hapjax.engine.devices import batch_mesh, device_count, padded, replicate, shard_batch
-from hapjax.errors import HapjaxError
+from hapjax.engine.devices import (
+    batch_mesh,
+    device_count,
+    padded,
+    replicate,
+    shard_batch,
+)
 from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys, unflatten
+from hapjax.errors import HapjaxError
 from hapjax.model.materials import MaterialTable, default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import Scenario, load_scenario

@@ -42,8 +42,8 @@ def register(sub):
 def run(args):
     from pathlib import Path
 
-    from hapjax.studies import bench
     from hapjax.errors import HapjaxError
+    from hapjax.studies import bench
 
     if args.repeats < 3:
         raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")

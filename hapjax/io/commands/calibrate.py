@@ -40,7 +40,10 @@ def run(args):
         raise HapjaxError(f"--out={args.out!r}: folder {str(out.parent)!r} does not exist")
 
     try:
-        from hapjax.studies.calibrate import fit_table, write_table  # heavy (optax, scipy): only when asked
+        from hapjax.studies.calibrate import (  # heavy (optax, scipy): only when asked
+            fit_table,
+            write_table,
+        )
     except ImportError as e:
         raise HapjaxError(f"hapjax.studies.calibrate is not available ({e})") from None
     from hapjax.model.materials import load_table

@@ -78,9 +78,9 @@ def _noise_dir(lam: float) -> str:
 
 
 def run(args):
-    from hapjax.studies import confusion as cf
     from hapjax.errors import HapjaxError
     from hapjax.model.materials import default_table_metadata, load_table
+    from hapjax.studies import confusion as cf
 
     # ---- validate everything before computing or writing anything
     if args.out is None:
@@ -143,7 +143,11 @@ def run(args):
                                  "" if d["tv_paper"] is None else f"{d['tv_paper']:.6f}"])
 
     # ---- write
-    from hapjax.io.plots.perception import plot_confusion_pair, plot_gaussians, plot_noise_bars
+    from hapjax.io.plots.perception import (
+        plot_confusion_pair,
+        plot_gaussians,
+        plot_noise_bars,
+    )
 
     out.mkdir(parents=True, exist_ok=True)
     written = []

@@ -43,11 +43,11 @@ def _write(path: Path, text: str):
 
 
 def run(args):
-    from hapjax.studies.simulate import simulate, table2_rows
+    from hapjax.io.plots.explore import figure_scenarios, plot_path
     from hapjax.model.materials import load_table
     from hapjax.model.params import PARAMS
-    from hapjax.io.plots.explore import figure_scenarios, plot_path
     from hapjax.model.scenarios import load_scenario
+    from hapjax.studies.simulate import simulate, table2_rows
 
     if args.trials < 1:
         raise HapjaxError(f"trials={args.trials} must be ≥ 1")

@@ -58,7 +58,13 @@ def register(sub):
 def run(args):
     from hapjax.engine.processes import check_args
     from hapjax.errors import HapjaxError
-    from hapjax.studies.sweep import execute, list_params, make_spec, parse_set, prepare_sweep
+    from hapjax.studies.sweep import (
+        execute,
+        list_params,
+        make_spec,
+        parse_set,
+        prepare_sweep,
+    )
 
     if args.list_params:
         sys.stdout.write(list_params())

@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hapjax.io.plots.sweep import LABELS, _PNG  # noqa: E402
+from hapjax.io.plots.sweep import _PNG, LABELS  # noqa: E402
 
 OUTPUT_LABELS = {"gamma_per_l": "mean Γ/l", "gamma": "mean Γ", "l": "mean l",
                  "covered": "coverage rate", "rate": "recognition rate"}

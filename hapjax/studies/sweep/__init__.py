@@ -49,21 +49,60 @@ streams the outputs setting by setting, so memory follows the chunk, not the tri
 # The package's API: what a sweep is (spec), its layout (plan), running it (run), its files
 # (outputs).
 
-from hapjax.studies.sweep.spec import (  # noqa: F401
-    STUDIES, OUTPUTS, STUDY_DEFAULTS, DEFAULT_CHUNKS, DEFAULT_CHUNK, MAX_SEED, SWEEP_FORMAT,
-    EXPLORE_FIELDS, EXPLORE_COLUMNS, Z95, SETTING_ORDER, DESIGN_ORDER, KEY_RULE, study_params, default_value,
-    check_study, param_for, parse_values, parse_set, check_int, SweepSpec, make_spec, list_params,
-)
 from hapjax.studies.sweep.design import (  # noqa: F401
-    DESIGN_FILE, read_design, parse_design, product_axes, design_text, write_design,
-)
-from hapjax.studies.sweep.plan import (  # noqa: F401
-    Group, Plan, plan_sweep,
-)
-from hapjax.studies.sweep.run import (  # noqa: F401
-    _keys2, _keys3, Executor, prepare_sweep, execute, run_sweep,
+    DESIGN_FILE,
+    design_text,
+    parse_design,
+    product_axes,
+    read_design,
+    write_design,
 )
 from hapjax.studies.sweep.outputs import (  # noqa: F401
-    Moments, wilson, fmt, setting_segments, value_columns, explore_header, confusion_header,
-    trial_header, write_outputs,
+    Moments,
+    confusion_header,
+    explore_header,
+    fmt,
+    setting_segments,
+    trial_header,
+    value_columns,
+    wilson,
+    write_outputs,
+)
+from hapjax.studies.sweep.plan import (  # noqa: F401
+    Group,
+    Plan,
+    plan_sweep,
+)
+from hapjax.studies.sweep.run import (  # noqa: F401
+    Executor,
+    _keys2,
+    _keys3,
+    execute,
+    prepare_sweep,
+    run_sweep,
+)
+from hapjax.studies.sweep.spec import (  # noqa: F401
+    DEFAULT_CHUNK,
+    DEFAULT_CHUNKS,
+    DESIGN_ORDER,
+    EXPLORE_COLUMNS,
+    EXPLORE_FIELDS,
+    KEY_RULE,
+    MAX_SEED,
+    OUTPUTS,
+    SETTING_ORDER,
+    STUDIES,
+    STUDY_DEFAULTS,
+    SWEEP_FORMAT,
+    Z95,
+    SweepSpec,
+    check_int,
+    check_study,
+    default_value,
+    list_params,
+    make_spec,
+    param_for,
+    parse_set,
+    parse_values,
+    study_params,
 )

@@ -143,12 +143,9 @@ def _field(v) -> str:
 
 def design_text(names, rows) -> str:
     """The design as CSV (floats as Python's shortest round-trip repr: read back exactly)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
-    for r in rows:
-        w.writerow([_field(v) for v in r])
-    return buf.getvalue()
+    from hapjax.engine.runner import csv_text
+
+    return csv_text(names, rows, _field)
 
 
 def design_sha256(names, rows) -> str:

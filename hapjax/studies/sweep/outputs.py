@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import io
 import math
 import os
 from pathlib import Path
@@ -85,12 +84,10 @@ def fmt(v) -> str:
 
 
 def _csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for r in rows:
-        w.writerow([fmt(x) for x in r])
-    return buf.getvalue()
+    """results.csv's text: `fmt` for every cell."""
+    from hapjax.engine.runner import csv_text
+
+    return csv_text(header, rows, fmt)
 
 
 class _AtomicCSV:

@@ -11,9 +11,19 @@ import numpy as np
 from hapjax.engine.devices import device_count, padded
 from hapjax.errors import HapjaxError
 from hapjax.studies.sweep.design import design_sha256
-from hapjax.studies.sweep.spec import (DEFAULT_CHUNK, DEFAULT_CHUNKS, DESIGN_ORDER, EXPLORE_FIELDS, KEY_RULE,
-                                       SETTING_ORDER, SWEEP_FORMAT, SweepSpec, check_int, default_value,
-                                       study_params)
+from hapjax.studies.sweep.spec import (
+    DEFAULT_CHUNK,
+    DEFAULT_CHUNKS,
+    DESIGN_ORDER,
+    EXPLORE_FIELDS,
+    KEY_RULE,
+    SETTING_ORDER,
+    SWEEP_FORMAT,
+    SweepSpec,
+    check_int,
+    default_value,
+    study_params,
+)
 
 # ============================================================================ plan
 

@@ -73,10 +73,9 @@ class Executor:
         import jax
         import jax.numpy as jnp
 
-        from hapjax.studies.simulate import check_finite_maps
-
         from hapjax.engine import kernels as explore
         from hapjax.model.params import ExploreConfig
+        from hapjax.studies.simulate import check_finite_maps
 
         p = self.plan
         g, n, sid, _, t = self.items(i)

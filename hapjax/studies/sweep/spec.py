@@ -12,7 +12,6 @@ import numpy as np
 from hapjax.errors import HapjaxError
 from hapjax.model.params import PARAMS, ExploreParams, Param
 
-
 STUDIES = ("explore", "confusion")
 OUTPUTS = ("results", "trials", "plot")
 STUDY_DEFAULTS = {"confusion": {"noise": 0.5}}
