@@ -20,6 +20,8 @@ named (CLI `--reading`, `simulate(reading=)`, a YAML study's `reading:`), loaded
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import importlib.util
 import inspect
 import math
@@ -35,6 +37,8 @@ from hapjax.errors import HapjaxError
 from hapjax.model import target as tar
 
 BIG = np.iinfo(np.int32).max
+#: How many nearest visited voxels `ReadingInputs.knearest` lists.
+K_NEAREST = 4
 
 
 @jax.tree_util.register_dataclass
@@ -43,7 +47,9 @@ class ReadingInputs:
     """What a reading sees, one trial after touch `j`: flat (V,) maps in C order over (x, y, z).
 
     Every visited voxel's own entries come from its posterior; an unvisited voxel's are the
-    uniform prior's. `nearest` and `d2_nearest` are kept incrementally by the kernels.
+    uniform prior's. `nearest`, `d2_nearest`, `knearest` and `d2_knearest` are kept
+    incrementally by the kernels; a kernel keeps only the inputs its reading reads
+    (`inputs_read`), so an input costs nothing to the readings that do not use it.
     """
 
     log_post: jax.Array      # (V, N) normalised log posterior (uniform −log N while unvisited)
@@ -54,6 +60,10 @@ class ReadingInputs:
     nearest: jax.Array       # (V,) int32 nearest visited voxel, earliest visited on ties (itself if visited)
     d2_nearest: jax.Array    # (V,) float32 squared distance to it, in voxels²
     log_post_nearest: jax.Array  # (V, N) its log posterior, log_post[nearest] (gathered for you)
+    post_nearest: jax.Array  # (N, V) its posterior as probabilities, material first: exp(log_post_nearest).T
+    knearest: jax.Array      # (K, V) int32 the K = K_NEAREST nearest visited voxels, nearest first
+                             # (earliest visited first on ties), −1 where fewer are visited
+    d2_knearest: jax.Array   # (K, V) float32 their squared distances (inf where −1)
     path: jax.Array          # (H,) int32 the distinct visited voxels in first-visit order, −1 beyond
     n_visited: jax.Array     # () int32 how many there are
     last: jax.Array          # () int32 ô, the voxel touched last
@@ -110,10 +120,11 @@ def nearest_all(x: ReadingInputs, params) -> ReadingMaps:
 def decayed_post(x: ReadingInputs, sigma):
     """p = w·p_n + (1 − w)/N, p_n the posterior of the nearest visited voxel, w = exp(−d²/(2σ²))
     (d = 0, w = 1 and p = its own posterior at a visited voxel): probabilities, (N, V) — material
-    first, so that `entropy_u` and `omega_of` run along the voxels (docs/performance.md)."""
-    N = x.log_post_nearest.shape[-1]
+    first (`post_nearest`), so that `entropy_u` and `omega_of` run along the voxels
+    (docs/performance.md)."""
+    N = x.post_nearest.shape[0]
     w = jnp.exp(-x.d2_nearest / (2.0 * sigma * sigma))
-    return w[None, :] * jnp.exp(x.log_post_nearest.T) + ((1.0 - w) / N)[None, :]
+    return w[None, :] * x.post_nearest + ((1.0 - w) / N)[None, :]
 
 
 def entropy_u(pT):
@@ -253,12 +264,32 @@ def check_reading(fn, name: str, shape=(6, 5, 1), n_materials: int = 10) -> None
             raise HapjaxError(f"reading {name!r}: {label} is not finite (NaN or inf) on an example trial")
 
 
-def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0) -> ReadingInputs:
-    """A small, concrete `ReadingInputs`: three visited voxels with random posteriors."""
+@functools.lru_cache(maxsize=None)
+def inputs_read(name: str) -> frozenset[str]:
+    """The fields of `ReadingInputs` that reading `name` reads: those its jaxpr on an example
+    trial consumes. The kernels keep the costly ones (`knearest`, …) only for such readings."""
+    from hapjax.model.params import ExploreParams
+
+    fn = get_reading(name)
+    x = example_inputs()
+    names = [f.name for f in dataclasses.fields(ReadingInputs) if not f.metadata.get("static")]
+    params = ExploreParams().as_arrays()
+
+    def run(*vals):
+        xi = ReadingInputs(**dict(zip(names, vals)), shape=x.shape)
+        return tuple(a for a in as_maps(fn(xi, params)) if a is not None)
+
+    jaxpr = jax.make_jaxpr(run)(*(getattr(x, k) for k in names)).jaxpr
+    used = {id(v) for e in jaxpr.eqns for v in e.invars} | {id(v) for v in jaxpr.outvars}
+    return frozenset(k for k, v in zip(names, jaxpr.invars) if id(v) in used)
+
+
+def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0, n_visits: int = 3) -> ReadingInputs:
+    """A small, concrete `ReadingInputs`: `n_visits` visited voxels with random posteriors."""
     rng = np.random.default_rng(seed)
     V = int(np.prod(shape))
     coords = np.stack(np.unravel_index(np.arange(V), shape), -1).astype(np.int32)
-    visits = rng.choice(V, size=min(3, V), replace=False)
+    visits = rng.choice(V, size=min(n_visits, V), replace=False)
     log_post = np.full((V, n_materials), -math.log(n_materials), np.float32)
     raw = rng.normal(size=(len(visits), n_materials)) * 3
     log_post[visits] = raw - np.log(np.exp(raw).sum(-1, keepdims=True))
@@ -267,15 +298,22 @@ def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0) -> Rea
     visited[visits] = True
     first = np.full(V, BIG, np.int32)
     first[visits] = np.arange(len(visits))
-    d2 = np.sum((coords[:, None] - coords[visits][None]) ** 2, -1)
+    d2 = np.sum((coords[:, None] - coords[visits][None]) ** 2, -1)     # visits in visit order
     near = visits[np.argmin(d2, axis=1)]
-    path = np.full(8, -1, np.int32)
+    order = np.argsort(d2, axis=1, kind="stable")[:, :K_NEAREST]        # ties: earlier visit first
+    kn = np.full((V, K_NEAREST), -1, np.int32)
+    kd = np.full((V, K_NEAREST), np.inf, np.float32)
+    kn[:, :order.shape[1]] = visits[order]
+    kd[:, :order.shape[1]] = np.take_along_axis(d2, order, 1)
+    path = np.full(max(8, len(visits)), -1, np.int32)
     path[:len(visits)] = visits
     task = jnp.asarray([min(7, n_materials - 2), min(9, n_materials - 1)], jnp.int32)
     return ReadingInputs(
         log_post=lp, omega=jnp.where(jnp.asarray(visited), tar.omega(lp, task[0], task[1]), 0.5),
         U=jnp.where(jnp.asarray(visited), tar.uncertainty(lp), 1.0), visited=jnp.asarray(visited),
         first_visit=jnp.asarray(first), nearest=jnp.asarray(near, jnp.int32),
-        d2_nearest=jnp.asarray(d2.min(1), jnp.float32), log_post_nearest=lp[near], path=jnp.asarray(path),
+        d2_nearest=jnp.asarray(d2.min(1), jnp.float32), log_post_nearest=lp[near],
+        post_nearest=jnp.exp(lp[near]).T, knearest=jnp.asarray(kn.T), d2_knearest=jnp.asarray(kd.T),
+        path=jnp.asarray(path),
         n_visited=jnp.int32(len(visits)), last=jnp.int32(visits[-1]), coords=jnp.asarray(coords),
         task=task, shape=tuple(shape))

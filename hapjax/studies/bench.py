@@ -7,7 +7,9 @@ Exploration (touches per second, Scenario II, `nearest`, the paper's stop rule b
 - ``incremental``: the per-trial incremental kernel with a full-grid argmax (vmapped);
 - ``fast``: the windowed kernel with a proved argmax (the engine's default);
 - ``fast/Ndev``: the same under `shard_map` over all N devices, when more than one is visible
-  (e.g. ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` on a 2-core CPU).
+  (e.g. ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` on a 2-core CPU);
+- ``explore/NAME``: reading NAME through `simulate` as `hapjax explore` runs it (any reading but
+  `nearest`/`prior` lands on the generic kernel: its default chunk, every device, the trace kept).
 Perception (classified samples per second, 5 samples a trial, λ = 0.5): a plain vectorised NumPy
 classifier, `classify.classify_batch` on pre-built keys, and the whole study driver
 `confusion.confusion_counts` (keys, classify, count on device), at each chunk size.
@@ -102,7 +104,8 @@ def _cold(fn):
 def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
             batches=(64, 256, 1024), kernels=("fast", "incremental"), dense_trials: int = 8,
             numpy_trials: int = 3, repeats: int = 3, max_touches: int = 100, seed: int = 0,
-            progress=None, root: Path | None = None, readings=(), reading_trials: int = 1024) -> list[dict]:
+            progress=None, root: Path | None = None, readings=(), reading_trials: int = 4096,
+            policies=()) -> list[dict]:
     """Touches per second of each kernel and batch size (plus the dense and NumPy baselines).
 
     Args:
@@ -112,8 +115,12 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
       kernels: which of 'fast', 'incremental' to measure at every batch size.
       dense_trials: trials (one batch) of the dense kernel; 0 to skip.
       numpy_trials: trials of the NumPy loop; 0 to skip (skipped outside a repository checkout).
-      readings: other readings (names or FILE.py:NAME) to time on the generic kernel, one row
-        each (kernel `generic/NAME`) at the middle batch size, `reading_trials` trials.
+      readings: other readings (names or FILE.py:NAME), one row each (kernel `explore/NAME`):
+        `reading_trials` trials through `simulate` as `hapjax explore` runs them (the generic
+        kernel, its default chunk, every device, the trace kept); its compile time is the first
+        call's time beyond the median of the timed ones.
+      policies: policies other than π_tar, one row each (`explore/NAME`) as for `readings`,
+        under the reading `fill`.
 
     Returns:
       One row per configuration: kernel, batch, trials, touches, median_s, touches_per_s,
@@ -122,7 +129,9 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
     from hapjax.engine import kernels as ex
     from hapjax.model.materials import default_table
     from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.readings import resolve_reading
     from hapjax.model.scenarios import load_scenario
+    from hapjax.studies.simulate import default_chunk, simulate
 
     table = default_table()
     sc = dataclasses.replace(load_scenario(scenario, table), name="")
@@ -136,9 +145,10 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         configs += [(f"fast/{n_dev}dev", b) for b in sorted(batches) if b % n_dev == 0]
     cfgs = {}
     for r in readings:
-        k = "generic/" + r.rpartition(":")[2]
-        configs.append((k, sorted(batches)[len(batches) // 2]))
-        cfgs[k] = ExploreConfig(r, horizon=max_touches)
+        cfgs["explore/" + r.rpartition(":")[2]] = ExploreConfig(resolve_reading(r), horizon=max_touches)
+    for pol in policies:
+        cfgs["explore/" + pol] = ExploreConfig(fill, horizon=max_touches, policy=pol)
+    configs += [(k, min(default_chunk(c), reading_trials)) for k, c in cfgs.items()]
     if dense_trials:
         configs.append(("dense", dense_trials))
     mesh = None
@@ -149,17 +159,30 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         tab_r, sc_r = replicate((table, sc), mesh)
     calls, touches, compile_s, rss = {}, {}, {}, {}
     for k, b in configs:
+        if k in cfgs:                     # through simulate, as `hapjax explore` runs it
+            def run(c=cfgs[k]):
+                return int(np.sum(simulate(sc, reading_trials, table=table, params=params, reading=c.reading,
+                                           policy=c.policy, trace=True).l))
+            t0 = time.perf_counter()
+            touches[(k, b)] = run()
+            first = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            run()
+            compile_s[(k, b)] = max(first - (time.perf_counter() - t0), 0.0)
+            calls[(k, b)] = run
+            rss[(k, b)] = _peak_rss_mb()
+            if progress:
+                progress(f"compiled {k} in about {compile_s[(k, b)]:.1f} s")
+            continue
         n = dense_trials if k == "dense" else reading_trials if k in cfgs else trials
         nb = -(-n // b)
         keys = [ex.trial_keys(seed, np.arange(i * b, (i + 1) * b)) for i in range(nb)]
         p = ex.broadcast_params(params, b)
         tab, scn, m_k, kern = table, sc, None, k
-        if k in cfgs:
-            kern = "fast"                 # run_batch sends a configuration it cannot window to generic
-        elif "/" in k:
+        if "/" in k:
             keys, p, tab, scn, m_k, kern = shard_batch(keys, mesh), shard_batch(p, mesh), tab_r, sc_r, mesh, "fast"
         t0 = time.perf_counter()
-        compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfgs.get(k, cfg), False, kern, m_k).compile()
+        compiled = ex.run_batch.lower(tab, scn, p, keys[0], cfg, False, kern, m_k).compile()
         compile_s[(k, b)] = time.perf_counter() - t0
 
         def run(compiled=compiled, keys=keys, p=p, tab=tab, scn=scn):
@@ -307,7 +330,9 @@ def bench_markdown(rows: list[dict], command: str) -> str:
         "# hapjax bench", "",
         f"Written by `{command}` on {m['timestamp'][:10]} ({m['timestamp']}). Every row is a median of "
         f"{m['repeats']} interleaved repeats in this one run; compile is cold (`lower().compile()`, "
-        "tracing included, persistent cache off).", "",
+        "tracing included, persistent cache off). An `explore/NAME` row runs `simulate` as "
+        "`hapjax explore` does (the generic kernel, its default chunk as batch, every device, the "
+        "trace kept); its compile is the first call's time beyond the median.", "",
         f"Machine: {cpu}, {m['cpus']} CPUs, load average {m['load_avg_1min']} at the end; "
         f"jax {m['jax']} ({m['backend']}, {m['devices']} device{'s' if m['devices'] != 1 else ''}).", "",
     ]

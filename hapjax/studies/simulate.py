@@ -104,7 +104,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
              params: ExploreParams | None = None, reading: str | None = None, policy: str | None = None,
              fill: str | None = None, tie: str | None = None,
              noise: float | None = None, max_touches: int | None = None, seed: int = 0,
-             setting: int = 0, chunk: int = 256, trace: bool = False, kernel: str = "fast",
+             setting: int = 0, chunk: int | None = None, trace: bool = False, kernel: str = "fast",
              progress: bool = False, first_trial: int = 0, n_devices: int | None = None) -> ExploreRun:
     """Run `trials` exploration trials of one scenario and one parameter setting.
 
@@ -118,7 +118,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       policy: the next-touch rule (`hapjax.model.policies`; default 'pi_tar', the paper's).
       tie: argmax ties, 'first' (lowest index) or 'random'.
       seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
-      chunk: trials per compiled batch (memory follows it).
+      chunk: trials per compiled batch (default `default_chunk(config)`: 256 on the window
+        kernel, 4096 on the generic kernel, whose slots refill as trials stop, so that memory
+        follows its slots, not the chunk).
       trace: keep per-touch voxels and samples.
       kernel: 'fast' (windowed, proved argmax; default), 'incremental' or 'dense'
         (the reference); all give the same trials touch for touch.
@@ -132,7 +134,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     """
     if trials < 1:
         raise HapjaxError(f"trials={trials!r} must be ≥ 1")
-    if chunk < 1:
+    if chunk is not None and chunk < 1:
         raise HapjaxError(f"chunk={chunk!r} must be ≥ 1")
     n_dev = device_count(n_devices)
     table = table or default_table()
@@ -147,6 +149,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         params = params.replace(max_touches=int(max_touches))
     horizon = int(params.max_touches)
     config = ExploreConfig(reading, tie=tie or "first", horizon=horizon, policy=policy or "pi_tar", fill=fill)
+    chunk = default_chunk(config, kernel) if chunk is None else chunk
     ids = np.arange(first_trial, first_trial + trials)
     parts = []
     bar = None
@@ -181,6 +184,17 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         run.c = np.concatenate([p.c for p in parts])
         run.active = np.concatenate([p.active for p in parts])
     return run
+
+
+#: Trials per compiled batch by default: the window kernel's batch steps all its trials at once;
+#: the generic kernel's runs them through `pool.SLOTS` slots per device, and a longer queue per
+#: call leaves fewer slots idle at its end (docs/performance.md).
+CHUNK = {"fast": 256, "generic": 4096}
+
+
+def default_chunk(config: ExploreConfig, kernel: str = "fast") -> int:
+    """Trials per compiled batch when none is given: `CHUNK` of the kernel the run lands on."""
+    return CHUNK["generic" if kernel == "generic" or not config.fast else "fast"]
 
 
 def check_finite_maps(res, config: ExploreConfig, trial_ids) -> None:

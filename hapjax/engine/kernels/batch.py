@@ -27,10 +27,10 @@ KERNEL_NAMES = ("fast", "incremental", "generic", "dense")
 _VMAPPED = {"incremental": trial, "dense": trial_dense}
 
 
-@partial(jax.jit, static_argnames=("config", "trace", "kernel", "mesh"))
+@partial(jax.jit, static_argnames=("config", "trace", "kernel", "mesh", "slots"))
 def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
               config: ExploreConfig = ExploreConfig(), trace: bool = False,
-              kernel: str = "fast", mesh=None) -> TrialResult:
+              kernel: str = "fast", mesh=None, slots: int | None = None) -> TrialResult:
     """vmap of one trial over a batch: `params` leaves and `keys` share the leading axis (B,).
 
     Args:
@@ -41,6 +41,8 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
         slice of the batch, with its own window proofs and slots, no collectives per touch
         (left to the SPMD partitioner, the batch-level slot logic synchronises the devices at
         every touch). The other kernels are per-trial vmaps and are partitioned as they are.
+      slots: the generic kernel's trials stepped at once on each device (`pool.run_pool`; default
+        `pool.SLOTS`): a slot whose trial stopped takes the next. The other kernels ignore it.
     """
     if kernel not in KERNEL_NAMES:
         raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
@@ -49,8 +51,8 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
     if kernel == "fast" and not window_fits(scenario.shape, config.horizon):
         kernel = "incremental"       # the ownership key would overflow int32: same trials, slower
     if kernel in ("fast", "generic"):
-        fn = partial(trials_window if kernel == "fast" else trials_generic, table, scenario, config=config,
-                     trace=trace)
+        fn = (partial(trials_window, table, scenario, config=config, trace=trace) if kernel == "fast" else
+              partial(trials_generic, table, scenario, config=config, trace=trace, slots=slots))
         if mesh is not None and mesh.size > 1:
             spec = jax.sharding.PartitionSpec(mesh.axis_names[0])
             fn = jax.shard_map(fn, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False)

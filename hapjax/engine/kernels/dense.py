@@ -22,7 +22,7 @@ from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.policies import pick, policy_saliency
-from hapjax.model.readings import ReadingInputs, as_maps, get_reading
+from hapjax.model.readings import K_NEAREST, ReadingInputs, as_maps, get_reading, inputs_read
 from hapjax.model.scenarios import Scenario
 
 
@@ -74,9 +74,26 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
 
 
-def dense_inputs(scenario, loglik, visit_time, last, horizon) -> ReadingInputs:
+def _k_nearest(d2, visit_time, k):
+    """(K, V) the K = K_NEAREST nearest visited voxels of every voxel from the (V, V) squared
+    distances (inf to unvisited voxels), earliest visited first on ties, −1 (inf) where fewer are
+    visited: k rounds of a lexicographic argmin; the rounds beyond k are left at −1."""
+    V = d2.shape[0]
+    big = jnp.iinfo(jnp.int32).max
+    kn = [jnp.full((V,), -1, jnp.int32)] * K_NEAREST
+    kd = [jnp.full((V,), jnp.inf, jnp.float32)] * K_NEAREST
+    for r in range(min(k, K_NEAREST)):
+        m = jnp.min(d2, axis=1)
+        u = jnp.argmin(jnp.where(d2 == m[:, None], visit_time[None, :], big), axis=1).astype(jnp.int32)
+        kn[r], kd[r] = jnp.where(jnp.isfinite(m), u, -1), m
+        d2 = d2.at[jnp.arange(V), u].set(jnp.inf)
+    return jnp.stack(kn), jnp.stack(kd)
+
+
+def dense_inputs(scenario, loglik, visit_time, last, horizon, k: int = K_NEAREST) -> ReadingInputs:
     """A reading's inputs recomputed from the evidence and the path alone (reference for the
-    generic kernel's incremental bookkeeping)."""
+    generic kernel's incremental bookkeeping). `k`: how many of the K nearest to rank (0 for
+    readings that do not read them: left at −1 and inf)."""
     shape = scenario.shape
     V, N = loglik.shape
     big = jnp.iinfo(jnp.int32).max
@@ -91,10 +108,12 @@ def dense_inputs(scenario, loglik, visit_time, last, horizon) -> ReadingInputs:
     order = jnp.argsort(jnp.where(visited, visit_time, big), stable=True)[:horizon].astype(jnp.int32)
     n_vis = jnp.sum(visited).astype(jnp.int32)
     near = jnp.argmin(t, axis=1).astype(jnp.int32)
+    kn, kd2 = _k_nearest(d2, visit_time, k)
     return ReadingInputs(
         log_post=lp, omega=jnp.where(visited, tar.omega(lp, a, b), 0.5),
         U=jnp.where(visited, tar.uncertainty(lp), 1.0), visited=visited, first_visit=visit_time,
-        nearest=near, d2_nearest=best[:, 0], log_post_nearest=lp[near],
+        nearest=near, d2_nearest=best[:, 0], log_post_nearest=lp[near], post_nearest=jnp.exp(lp[near]).T,
+        knearest=kn, d2_knearest=kd2,
         path=jnp.where(jnp.arange(horizon) < n_vis, order, -1), n_visited=n_vis, last=last,
         coords=coords, task=jnp.stack([a, b]).astype(jnp.int32), shape=shape)
 
@@ -102,7 +121,8 @@ def dense_inputs(scenario, loglik, visit_time, last, horizon) -> ReadingInputs:
 def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, config):
     """The next target under any reading and policy, every map recomputed: (target, finite)."""
     shape = scenario.shape
-    x = dense_inputs(scenario, loglik, visit_time, last, config.horizon)
+    k = K_NEAREST if inputs_read(config.reading) & {"knearest", "d2_knearest"} else 0
+    x = dense_inputs(scenario, loglik, visit_time, last, config.horizon, k)
     maps = as_maps(get_reading(config.reading)(x, params))
     S = policy_saliency(maps.omega, maps.S, shape, config.policy)
     dv = (x.coords - x.coords[last]).astype(jnp.float32)

@@ -4,7 +4,9 @@ Per touch it updates what the touch changed — the touched voxel's posterior, �
 visit and place on the path, the nearest-visited bookkeeping by a strict-distance test against
 one precomputed offset table (as `incremental.trial`) — then calls the reading
 (`hapjax.model.readings`) for the maps, scores them and lets the policy (`hapjax.model.policies`)
-pick the next touch. With `nearest` or `prior` and `pi_tar` it gives the window kernel's trials
+pick the next touch. The K nearest visited voxels are kept (`insert_nearest`) only for readings
+that read them (`readings.inputs_read`). A batch's trials run through a pool of slots
+(`pool.run_pool`). With `nearest` or `prior` and `pi_tar` it gives the window kernel's trials
 touch for touch (tested); the window kernel is the faster path for those.
 """
 
@@ -20,7 +22,6 @@ from hapjax.engine.kernels.common import (
     TrialResult,
     _finish,
     _materialize,
-    _run_steps,
     _touch_common,
     _window_at,
     flat_index,
@@ -28,12 +29,13 @@ from hapjax.engine.kernels.common import (
     offsets_sq,
     unflatten,
 )
+from hapjax.engine.kernels.pool import SLOTS, run_pool
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.policies import get_policy, pick, policy_saliency
-from hapjax.model.readings import BIG, ReadingInputs, as_maps, get_reading
+from hapjax.model.readings import BIG, K_NEAREST, ReadingInputs, as_maps, get_reading, inputs_read
 from hapjax.model.scenarios import Scenario
 
 
@@ -44,11 +46,14 @@ class GenericState:
 
     loglik: jax.Array       # (V, N) accumulated log-likelihoods
     log_post: jax.Array     # (V, N) normalised log posteriors (uniform while unvisited)
+    post: jax.Array         # (N, V) the posteriors as probabilities, material first
     omega: jax.Array        # (V,) own Ω
     U: jax.Array            # (V,) own U
     first_visit: jax.Array  # (V,) int32
     owner: jax.Array        # (V,) nearest visited voxel (−1 before the first touch)
     mindist: jax.Array      # (V,) its squared distance
+    knear: jax.Array        # (K, V) the K nearest visited voxels (K = 0 unless the reading reads them)
+    kd2: jax.Array          # (K, V) their squared distances
     path: jax.Array         # (H,) distinct visited voxels in first-visit order, −1 beyond
     n_visited: jax.Array
     covered: jax.Array      # (X+2, Y+2, Z+2) benchmark voxels covered, padded grid
@@ -60,45 +65,117 @@ class GenericState:
     bad: jax.Array          # a touch's reading gave a non-finite map
 
 
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Slots:
+    """The pool's slots (`pool.run_pool`): each one's trial state, parameters, key and log P(I|O)
+    table, with a leading (B,) axis."""
+
+    s: GenericState
+    p: jax.Array            # (B, P) the parameters' leaves, as float32
+    key: jax.Array
+    LI: jax.Array
+
+    @property
+    def done(self):
+        return self.s.done
+
+
+def insert_nearest(knear, kd2, v, d2, new_visit):
+    """The K nearest visited voxels (K, V) after voxel v, at squared distances d2 (V,), is visited
+    (when `new_visit`): v goes after every entry no farther, so ties stay in visit order."""
+    K = knear.shape[0]
+    if K == 0:
+        return knear, kd2
+    pos = jnp.sum((kd2 <= d2[None, :]).astype(jnp.int32), axis=0)       # (V,) v's rank
+    rows_n, rows_d = [], []
+    for k in range(K):
+        prev_n = knear[k - 1] if k else jnp.full_like(knear[0], -1)
+        prev_d = kd2[k - 1] if k else jnp.full_like(kd2[0], jnp.inf)
+        rows_n.append(jnp.where(k < pos, knear[k], jnp.where(k == pos, v, prev_n)))
+        rows_d.append(jnp.where(k < pos, kd2[k], jnp.where(k == pos, d2, prev_d)))
+    return (jnp.where(new_visit, jnp.stack(rows_n), knear), jnp.where(new_visit, jnp.stack(rows_d), kd2))
+
+
+def _k_inputs(a, K, fill):
+    """A kept (K, V) table, or, where the reading does not read it (K = 0), a constant stand-in."""
+    return a if a.shape[0] == K else jnp.full((K,) + a.shape[1:], fill, a.dtype)
+
+
 def trials_generic(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
-                   config: ExploreConfig = ExploreConfig(), trace: bool = False) -> TrialResult:
+                   config: ExploreConfig = ExploreConfig(), trace: bool = False, slots: int | None = None
+                   ) -> TrialResult:
     """A batch of trials (SPEC "Exploration trial") under `config.reading` and `config.policy`.
 
-    Each touch is three per-trial stages, vmapped, with the batch in between: `touch_and_read`
-    (sense, the touched voxel's update, the reading's inputs), `read` (the reading's maps) and
+    The n trials run through `slots` slots (`pool.run_pool`): a slot whose trial stopped takes
+    the next one, so no slot steps a stopped trial for long. Each touch is
+    three per-trial stages, vmapped, with the slots in between: `touch_and_read` (sense, the
+    touched voxel's update, the reading's inputs), `read` (the reading's maps) and
     `score_and_pick` (S, the log densities, the policy). Inputs and maps cross between them
-    through `_materialize`, whose predicate (the touch index) is unbatched at that level; under a
-    vmap of the whole trial it would be batched, the conditional a select, and XLA would fuse
-    the gathers into their consumers.
+    through `_materialize`, whose predicate (the pool's step count) is unbatched at that level;
+    under a vmap of the whole trial it would be batched, the conditional a select, and XLA
+    would fuse the gathers into their consumers.
 
     Args:
-      params: ExploreParams with leaves of shape (B,); keys: (B,) trial keys.
+      params: ExploreParams with leaves of shape (n,); keys: (n,) trial keys.
+      slots: trials stepped at once (default `pool.SLOTS`); memory follows it, the results do
+        not depend on it.
 
     Returns:
-      TrialResult with a leading batch axis (B,); `n_full` (B, 1) is 1 where a reading's map was
+      TrialResult with a leading trial axis (n,); `n_full` (n, 1) is 1 where a reading's map was
       not finite at some touch (`simulate` reports it).
     """
     shape = scenario.shape
-    V, N, H, B = scenario.materials.size, table.n, config.horizon, keys.shape[0]
+    V, N, H, n = scenario.materials.size, table.n, config.horizon, keys.shape[0]
+    B = min(SLOTS if slots is None else max(1, int(slots)), n)
     a, b = scenario.task[0], scenario.task[1]
     reading = get_reading(config.reading)
+    K = K_NEAREST if inputs_read(config.reading) & {"knearest", "d2_knearest"} else 0
     get_policy(config.policy)                 # a bad name fails before tracing the trial
     d2_table = offsets_sq(shape)
     coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)
     bench = scenario.benchmark.reshape(-1)
-    LI_tables = jax.vmap(lambda p: log_inhibition_table(p, shape))(params)
 
     def one(x):
         return jnp.broadcast_to(x, (B,) + jnp.shape(x))
 
-    init = GenericState(
-        loglik=one(jnp.zeros((V, N), jnp.float32)), log_post=one(jnp.full((V, N), -jnp.log(jnp.float32(N)))),
-        omega=one(jnp.full((V,), 0.5, jnp.float32)), U=one(jnp.ones((V,), jnp.float32)),
-        first_visit=one(jnp.full((V,), BIG, jnp.int32)), owner=one(jnp.full((V,), -1, jnp.int32)),
-        mindist=one(jnp.full((V,), jnp.inf, jnp.float32)), path=one(jnp.full((H,), -1, jnp.int32)),
-        n_visited=one(jnp.int32(0)), covered=one(jnp.zeros(tuple(s + 2 for s in shape), bool)),
-        n_cov=one(jnp.int32(0)), l=one(jnp.int32(0)), gamma=one(jnp.float32(0.0)), done=one(jnp.bool_(False)),
-        target=one(flat_index(scenario.start, shape).astype(jnp.int32)), bad=one(jnp.bool_(False)))
+    start = GenericState(
+        loglik=jnp.zeros((V, N), jnp.float32), log_post=jnp.full((V, N), -jnp.log(jnp.float32(N))),
+        post=jnp.exp(jnp.full((N, V), -jnp.log(jnp.float32(N)))),
+        omega=jnp.full((V,), 0.5, jnp.float32), U=jnp.ones((V,), jnp.float32),
+        first_visit=jnp.full((V,), BIG, jnp.int32), owner=jnp.full((V,), -1, jnp.int32),
+        mindist=jnp.full((V,), jnp.inf, jnp.float32), knear=jnp.full((K, V), -1, jnp.int32),
+        kd2=jnp.full((K, V), jnp.inf, jnp.float32), path=jnp.full((H,), -1, jnp.int32), n_visited=jnp.int32(0),
+        covered=jnp.zeros(tuple(s + 2 for s in shape), bool), n_cov=jnp.int32(0), l=jnp.int32(0), gamma=jnp.float32(0.0), done=jnp.bool_(False),
+        target=flat_index(scenario.start, shape).astype(jnp.int32), bad=jnp.bool_(False))
+    # the parameters as one (n, P) table, so that loading a slot is one gather, not one per leaf
+    leaves, treedef = jax.tree_util.tree_flatten(params)
+    ptab = jnp.stack([jnp.asarray(q, jnp.float32) for q in leaves], axis=1)
+    dtypes = [q.dtype for q in leaves]
+
+    def params_of(rows):
+        return jax.tree_util.tree_unflatten(treedef, [rows[:, i].astype(d) for i, d in enumerate(dtypes)])
+
+    # every slot starts empty (done): the first refill loads it, tables and all
+    init = Slots(s=jax.tree_util.tree_map(one, dataclasses.replace(start, done=jnp.bool_(True))),
+                 p=one(jnp.zeros(ptab.shape[1:], jnp.float32)), key=one(keys[0]),
+                 LI=jnp.zeros((B,) + tuple(2 * d - 1 for d in shape), jnp.float32))
+
+    def load(sl: Slots, tid, mask):
+        """Slots where `mask` start trial `tid`: its key, its parameters, log P(I|O) and a fresh state."""
+        def put(new, old):
+            m = mask.reshape(mask.shape + (1,) * (old.ndim - 1))
+            return jnp.where(m, new, old)
+
+        p = put(ptab[tid], sl.p)
+        LI = jax.lax.cond(jnp.any(mask),
+                          lambda: put(jax.vmap(lambda q: log_inhibition_table(q, shape))(params_of(p)), sl.LI),
+                          lambda: sl.LI)
+        s = jax.tree_util.tree_map(lambda q, o: put(jnp.broadcast_to(q, o.shape), o), start, sl.s)
+        return Slots(s=s, p=p, key=put(keys[tid], sl.key), LI=LI)
+
+    def result(sl: Slots):
+        return {"l": sl.s.l, "gamma": sl.s.gamma, "n_cov": sl.s.n_cov, "bad": sl.s.bad}
 
     def touch_and_read(p, key, j, s: GenericState):
         """One trial: sense at the target, update the touched voxel and the nearest-visited
@@ -112,18 +189,22 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         k = jnp.minimum(s.n_visited, H - 1)
         d2 = _window_at(d2_table, unflatten(v, shape), shape).reshape(-1)
         closer = d2 < s.mindist                 # strict: equidistant keeps the earlier visit
+        knear, kd2 = insert_nearest(s.knear, s.kd2, v, d2, new_visit)
         s = GenericState(
-            loglik=s.loglik.at[v].set(row), log_post=s.log_post.at[v].set(lp),
+            loglik=s.loglik.at[v].set(row), log_post=s.log_post.at[v].set(lp), post=s.post.at[:, v].set(jnp.exp(lp)),
             omega=s.omega.at[v].set(tar.omega(lp, a, b)), U=s.U.at[v].set(tar.uncertainty(lp)),
             first_visit=s.first_visit.at[v].min(j), owner=jnp.where(closer, v, s.owner),
-            mindist=jnp.where(closer, d2, s.mindist), path=s.path.at[k].set(jnp.where(new_visit, v, s.path[k])),
+            mindist=jnp.where(closer, d2, s.mindist), knear=knear, kd2=kd2, path=s.path.at[k].set(jnp.where(new_visit, v, s.path[k])),
             n_visited=s.n_visited + new_visit.astype(jnp.int32), covered=covered, n_cov=n_cov, l=l,
             gamma=gamma, done=done, target=v, bad=s.bad)
         near = jnp.maximum(s.owner, 0)
         x = ReadingInputs(log_post=s.log_post, omega=s.omega, U=s.U, visited=s.first_visit < BIG,
                           first_visit=s.first_visit, nearest=near, d2_nearest=s.mindist,
-                          log_post_nearest=s.log_post[near], path=s.path, n_visited=s.n_visited, last=v,
-                          coords=coords, task=jnp.stack([a, b]).astype(jnp.int32), shape=shape)
+                          log_post_nearest=s.log_post[near], post_nearest=s.post[:, near],
+                          knearest=_k_inputs(s.knear, K_NEAREST, -1), d2_knearest=_k_inputs(s.kd2, K_NEAREST, jnp.inf),
+                          path=s.path,
+                          n_visited=s.n_visited, last=v, coords=coords,
+                          task=jnp.stack([a, b]).astype(jnp.int32), shape=shape)
         return s, ec, active, x
 
     def read(p, x: ReadingInputs):
@@ -144,22 +225,22 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
                            coords, s.target, key, j)
         return dataclasses.replace(s, target=nxt, bad=s.bad | (active & ~finite))
 
-    def step(s: GenericState, j):
-        v = s.target
-        s, ec, active, x = jax.vmap(touch_and_read, in_axes=(0, 0, None, 0))(params, keys, j, s)
+    def step(sl: Slots, j, i):
+        v = sl.s.target
+        p = params_of(sl.p)
+        s, ec, active, x = jax.vmap(touch_and_read)(p, sl.key, j, sl.s)
         # the reading's inputs and maps in buffers of their own: XLA:CPU fuses a gather into its
         # consumers and redoes it at every read (the Sobel reads each Ω nine times), and a loop
         # fusion with a gather inside runs as scalar code (docs/performance.md)
-        x = dataclasses.replace(x, log_post_nearest=_materialize(x.log_post_nearest, j >= 0))
-        maps = _materialize(jax.vmap(read)(params, x), j >= 0)
+        x = dataclasses.replace(x, log_post_nearest=_materialize(x.log_post_nearest, i >= 0),
+                                post_nearest=_materialize(x.post_nearest, i >= 0))
+        maps = _materialize(jax.vmap(read)(p, x), i >= 0)
         # S and log P(I|O) apart from the log densities: the Sobel's shifted reads and the
         # table's dynamic slice in one loop fusion with them ran as scalar code
-        S, LI = _materialize(jax.vmap(saliency_and_inhibition)(LI_tables, s, maps), j >= 0)
-        s = jax.vmap(score_and_pick, in_axes=(0, 0, None, 0, 0, 0, 0, 0))(params, keys, j, s, active, maps, S, LI)
-        return s, ((v, ec, active) if trace else None)
+        S, LI = _materialize(jax.vmap(saliency_and_inhibition)(sl.LI, s, maps), i >= 0)
+        s = jax.vmap(score_and_pick)(p, sl.key, j, s, active, maps, S, LI)
+        return dataclasses.replace(sl, s=s), ((v, ec, active) if trace else None)
 
-    (l, gamma, n_cov, ys), s = _run_steps(step, init, H, trace, return_state=True)
-    if trace:  # (horizon, B, …) → (B, horizon, …)
-        ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
-    res = _finish(scenario, l, gamma, n_cov, ys, params, trace)
-    return dataclasses.replace(res, n_full=s.bad.astype(jnp.int32)[:, None])
+    out, ys = run_pool(step, load, result, init, n, B, H, trace)
+    res = _finish(scenario, out["l"], out["gamma"], out["n_cov"], ys, params, trace)
+    return dataclasses.replace(res, n_full=out["bad"].astype(jnp.int32)[:, None])

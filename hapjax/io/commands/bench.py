@@ -26,9 +26,11 @@ def register(sub):
     p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run (default 4096)")
     p.add_argument("--batches", default="64,256,1024", help="exploration batch sizes (default 64,256,1024)")
     p.add_argument("--kernels", default="fast,incremental", help="kernels timed at every batch size")
-    p.add_argument("--readings", default="", help="other readings timed on the generic kernel, comma-separated "
-                   "(names or FILE.py:NAME), e.g. nearest-decay,examples/my_reading.py:knn3")
-    p.add_argument("--reading-trials", type=int, default=1024, help="trials per timed run of each --readings row")
+    p.add_argument("--readings", default="", help="other readings timed as `hapjax explore` runs them (the generic "
+                   "kernel), comma-separated (names or FILE.py:NAME), e.g. nearest-decay,examples/my_reading.py:knn3")
+    p.add_argument("--policies", default="", help="policies other than pi_tar timed the same way, comma-separated, "
+                   "e.g. greedy-uncertain,random-neighbour,edge-oracle")
+    p.add_argument("--reading-trials", type=int, default=4096, help="trials per timed run of each --readings row")
     p.add_argument("--dense-trials", type=int, default=8, help="dense-kernel trials, one batch (0: skip)")
     p.add_argument("--numpy-trials", type=int, default=3, help="NumPy-loop trials (0: skip)")
     p.add_argument("--max-touches", type=int, default=100)
@@ -60,7 +62,8 @@ def run(args):
         rows += bench.explore(args.scenario, args.fill, args.trials, _ints(args.batches), kernels,
                               args.dense_trials, args.numpy_trials, args.repeats, args.max_touches, progress=say,
                               readings=[r.strip() for r in args.readings.split(",") if r.strip()],
-                              reading_trials=args.reading_trials)
+                              reading_trials=args.reading_trials,
+                              policies=[q.strip() for q in args.policies.split(",") if q.strip()])
     if args.what in ("perception", "both"):
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))

@@ -29,7 +29,8 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-touches", type=int, default=100)
     p.add_argument("--materials", metavar="FILE", help="material table (default: shipped fitted table)")
-    p.add_argument("--chunk", type=int, default=256, help="trials per compiled batch")
+    p.add_argument("--chunk", type=int, default=None,
+                   help="trials per compiled batch (default 256 on the window kernel, 4096 on the generic kernel)")
     p.add_argument("--trace", action="store_true", help="write trace.csv: every touch's voxel and samples")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--out", required=True, help="output folder")

@@ -1,0 +1,89 @@
+"""A pool of slots that runs more trials than it holds: a slot takes the next trial when its own stops.
+
+A batch that steps every trial to its slowest one (`common._run_steps`) spends the steps after a
+trial's stop on masked no-ops: under `nearest-decay` in Scenario II, half of them (l ≈ 50 of a
+horizon of 100 that some trial of a batch reaches). `run_pool` runs n trials through B ≤ n
+slots instead. Every BLOCK touches the slots whose trials stopped hand in their results and load
+the next trials in order. A trial's touches are the same function of its key and parameters
+whichever slot runs it and when (each slot is stepped with its own trial's touch index), so the
+results do not depend on B, the chunk or the device count (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+
+from hapjax.engine.kernels.common import BLOCK
+
+#: Slots per device by default: fewer keep a step's state in cache, more share a step's fixed
+#: cost (the measurements behind 32: docs/performance.md).
+SLOTS = 32
+
+
+def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slots: int, horizon: int,
+             trace: bool = False):
+    """Run trials 0 … n−1 through `slots` slots, BLOCK touches between refills.
+
+    Args:
+      step: ``step(state, j, i) -> (state, y)``, one touch of every slot: `j` (B,) each slot's
+        touch index within its trial, `i` () the pool's step count (unbatched, e.g. for
+        `common._materialize`'s predicate). `y`: per slot `(v, ec, active)` with `trace`, else None.
+      load: ``load(state, tid, mask) -> state``: the slots where `mask` start trial `tid` (B,)
+        (clipped to n − 1 elsewhere); the others keep their state.
+      result: ``result(state) -> dict`` of (B,) arrays, a slot's trial results once it is done.
+      init: the slots' state, (B,) leading axes, with a boolean field `done` true in every slot.
+      horizon: touches a trial can make at most (the trace's length).
+
+    Returns:
+      (dict of (n,) results, trace (v, ec, active) with (n, horizon) leading axes or None).
+    """
+    B = slots
+    out0 = {k: jnp.zeros((n,) + a.shape[1:], a.dtype) for k, a in jax.eval_shape(result, init).items()}
+    if trace:
+        y = jax.eval_shape(lambda s: step(s, jnp.zeros((B,), jnp.int32), jnp.int32(0))[1], init)
+        bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n, horizon) + a.shape[1:], a.dtype), y)
+    else:
+        bufs = None
+
+    def hand_in(state, tid, out):
+        fin = state.done & (tid < n)
+        at = jnp.where(fin, tid, n)                 # n: dropped
+        return {k: out[k].at[at].set(v, mode="drop") for k, v in result(state).items()}
+
+    def refill(carry):
+        state, tid, j, nxt, i, out, bufs = carry
+        out = hand_in(state, tid, out)
+        free = state.done
+        new = jnp.where(free, nxt + jnp.cumsum(free.astype(jnp.int32)) - 1, tid)
+        new = jnp.where(free & (new >= n), n, new)
+        state = load(state, jnp.minimum(new, n - 1), free & (new < n))
+        nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), n)
+        return state, new, jnp.where(free, 0, j), nxt, i, out, bufs
+
+    def body(carry):
+        state, tid, j, nxt, i, out, bufs = refill(carry)
+
+        def one(c, k):
+            state, = c
+            state, y = step(state, j + k, i + k)
+            return (state,), y
+
+        (state,), ys = jax.lax.scan(one, (state,), jnp.arange(BLOCK, dtype=jnp.int32))
+        if trace:   # ys: (BLOCK, B, …) at (tid, j + k); an empty slot's tid is n: dropped
+            rows = jnp.broadcast_to(tid[None, :], (BLOCK, B))
+            cols = j[None, :] + jnp.arange(BLOCK, dtype=jnp.int32)[:, None]
+            rows = jnp.where(cols < horizon, rows, n)
+            bufs = jax.tree_util.tree_map(lambda b, y: b.at[rows, cols].set(y, mode="drop"), bufs, ys)
+        return state, tid, j + BLOCK, nxt, i + BLOCK, out, bufs
+
+    def cond(carry):
+        state, tid, _, nxt, _, _, _ = carry
+        return (nxt < n) | jnp.any(~state.done & (tid < n))
+
+    carry = (init, jnp.full((B,), n, jnp.int32), jnp.zeros((B,), jnp.int32), jnp.int32(0), jnp.int32(0), out0,
+             bufs)
+    state, tid, _, _, _, out, bufs = jax.lax.while_loop(cond, body, carry)
+    return hand_in(state, tid, out), bufs
