@@ -224,8 +224,10 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
                          work=touches[kb], repeats=repeats, median_s=round(med[kb], 5),
                          all_s=" ".join(f"{t:.4f}" for t in times[kb]), per_s=round(rate[kb], 1),
                          compile_s=round(compile_s.get(kb, 0.0), 2), peak_rss_mb=round(rss.get(kb, _peak_rss_mb()), 1),
-                         over_numpy=round(rate[kb] / base_np, 2) if base_np else "",
-                         over_dense=round(rate[kb] / base_dense, 2) if base_dense else "", **mach))
+                         # the baselines run `fill`: an `explore/NAME` row runs another model
+                         over_numpy=round(rate[kb] / base_np, 2) if base_np and k not in cfgs else "",
+                         over_dense=round(rate[kb] / base_dense, 2) if base_dense and k not in cfgs else "",
+                         **mach))
     return rows
 
 
