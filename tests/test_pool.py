@@ -49,7 +49,7 @@ def _batch(table, scenario, reading, n, slots, horizon=37, policy="pi_tar", kern
     return run_batch(table, scenario, p, trial_keys(0, np.arange(n)), cfg, True, kernel, None, slots)
 
 
-@pytest.mark.parametrize("reading", ["nearest-decay", KNN3])
+@pytest.mark.parametrize("reading", ["nearest-decay", pytest.param(KNN3, marks=pytest.mark.slow)])
 def test_trials_do_not_depend_on_the_slots(table, scenario, reading):
     """6 trials through 2, 3 and 6 slots (a horizon of 37, not a multiple of the pool's block
     of touches): every result and every touch of the trace identical."""

@@ -110,6 +110,7 @@ def test_two_processes_write_the_bytes_of_one(reference, env, tmp_path):
     assert single["processes"] == 1 and single["chunks_per_process"] == [10]
 
 
+@pytest.mark.slow   # two processes giving one process's bytes stays in the default run
 def test_kill_one_process_then_rerun_both_resumes(reference, env, tmp_path):
     """120 chunks of 2 items (each written and fsynced with its manifest): process 1 is killed
     after its first chunk, process 0 then stopped; rerunning both computes only the missing

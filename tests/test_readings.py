@@ -75,8 +75,9 @@ def test_policies_generic_equals_dense(runs, policy):
     assert_same_trials(fast, dense, 2, f"I/{policy}")
 
 
-@pytest.mark.parametrize("tie", ["first", "random"])
-@pytest.mark.parametrize("reading", ["nearest", "prior"])
+@pytest.mark.parametrize("reading,tie", [("nearest", "first"), ("prior", "random"),
+                                         pytest.param("nearest", "random", marks=pytest.mark.slow),
+                                         pytest.param("prior", "first", marks=pytest.mark.slow)])
 def test_generic_kernel_gives_the_window_kernels_trials(runs, reading, tie):
     """The window kernel's two readings run on the generic kernel give its trials bit for bit."""
     for name in ("I", "II", "III"):

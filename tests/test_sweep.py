@@ -337,6 +337,7 @@ def test_one_or_two_devices_give_identical_files(reference, tmp_path):
     assert_same_files(reference, out)
 
 
+@pytest.mark.slow   # resume is also tested without a kill: test_rerun_same_command_and_changed_command, test_edges.py ENOSPC
 def test_kill_9_then_resume_gives_identical_files(reference, tmp_path):
     out = tmp_path / "killed"
     argv = SLOW + ["--chunk", "2", "--out", str(out)]

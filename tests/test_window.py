@@ -63,8 +63,9 @@ def _same(a, b, what):
         np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)), err_msg=f"{what}: {f}")
 
 
-@pytest.mark.parametrize("tie", ["first", "random"])
-@pytest.mark.parametrize("fill", ["nearest", "prior"])
+@pytest.mark.parametrize("fill,tie", [("nearest", "first"), ("prior", "random"),
+                                      pytest.param("nearest", "random", marks=pytest.mark.slow),
+                                      pytest.param("prior", "first", marks=pytest.mark.slow)])
 def test_window_equals_incremental(table, scenarios, fill, tie):
     """Every scenario: the windowed kernel's traces are the incremental kernel's, touch for touch."""
     cfg = ExploreConfig(fill=fill, tie=tie, horizon=H)
@@ -140,7 +141,7 @@ def test_block_saliency_is_the_map_saliency():
         np.testing.assert_array_equal(blk, full)
 
 
-@pytest.mark.parametrize("fill", ["nearest", "prior"])
+@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
 def test_window_on_a_3d_grid(table, fill):
     """A 9×11×5 grid (a 3-D block per window, the z halo, tiles along z): the windowed kernel's
     trials are the dense kernel's; the first window does not cover the grid,
