@@ -125,6 +125,16 @@ def coords(shape):
     return np.stack(np.unravel_index(np.arange(int(np.prod(shape))), shape), axis=-1).astype(np.int64)
 
 
+def k_nearest(shape, visits, K):
+    """(V, K) indices into `visits` (in visit order) of every voxel's K nearest, nearest first and
+    the earliest visited first among equidistant, and (V, K) their squared distances; fewer
+    columns while fewer than K are visited."""
+    xyz = coords(shape)
+    d2 = np.sum((xyz[:, None, :] - xyz[None, np.asarray(visits, int), :]) ** 2, axis=-1)  # exact integers
+    order = np.lexsort((np.broadcast_to(np.arange(d2.shape[1]), d2.shape), d2), axis=1)[:, :K]
+    return order, np.take_along_axis(d2, order, 1)
+
+
 def filled_maps(p, visit_order, shape, task, fill, params=None):
     """U and Ω as π_tar reads them, flat (V,), under reading `fill`.
 
@@ -170,7 +180,7 @@ def filled_maps(p, visit_order, shape, task, fill, params=None):
             return uncertainty(q), Om_own[src]
         return np.where(visited, U_own, uncertainty(q)), np.where(visited, Om_own, omega(q, a, b))
     if fill == "knn3":
-        order = np.lexsort((np.broadcast_to(np.arange(len(vis)), d2.shape), d2), axis=1)[:, :3]
+        order = k_nearest(shape, vis, 3)[0]
         return U_own, np.where(visited, Om_own, Om_own[vis[order]].mean(axis=1))
     raise ValueError(fill)
 

@@ -93,14 +93,12 @@ def test_default_chunk_follows_the_kernel():
 # ---------------------------------------------------------------- the K nearest visited voxels
 def _brute_knearest(shape, visits, K):
     """(K, V) the K nearest of `visits` (in visit order) for every voxel, ties in visit order."""
-    xyz = R.coords(shape)
-    vis = np.asarray(visits)
-    d2 = np.sum((xyz[:, None, :] - xyz[None, vis, :]) ** 2, axis=-1)
-    order = np.lexsort((np.broadcast_to(np.arange(len(vis)), d2.shape), d2), axis=1)[:, :K]
-    kn = np.full((xyz.shape[0], K), -1)
-    kd = np.full((xyz.shape[0], K), np.inf)
-    kn[:, :order.shape[1]] = vis[order]
-    kd[:, :order.shape[1]] = np.take_along_axis(d2, order, 1)
+    order, d2 = R.k_nearest(shape, visits, K)
+    V = int(np.prod(shape))
+    kn = np.full((V, K), -1)
+    kd = np.full((V, K), np.inf)
+    kn[:, :order.shape[1]] = np.asarray(visits)[order]
+    kd[:, :order.shape[1]] = d2
     return kn.T, kd.T
 
 

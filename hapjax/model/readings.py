@@ -284,6 +284,12 @@ def inputs_read(name: str) -> frozenset[str]:
     return frozenset(k for k, v in zip(names, jaxpr.invars) if id(v) in used)
 
 
+def kept_nearest(name: str) -> int:
+    """How many nearest visited voxels the kernels keep for reading `name`: K_NEAREST when it
+    reads `knearest` or `d2_knearest` (`inputs_read`), else 0."""
+    return K_NEAREST if inputs_read(name) & {"knearest", "d2_knearest"} else 0
+
+
 def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0, n_visits: int = 3) -> ReadingInputs:
     """A small, concrete `ReadingInputs`: `n_visits` visited voxels with random posteriors."""
     rng = np.random.default_rng(seed)

@@ -22,7 +22,7 @@ from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.policies import pick, policy_saliency
-from hapjax.model.readings import K_NEAREST, ReadingInputs, as_maps, get_reading, inputs_read
+from hapjax.model.readings import K_NEAREST, ReadingInputs, as_maps, get_reading, kept_nearest
 from hapjax.model.scenarios import Scenario
 
 
@@ -77,7 +77,8 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
 def _k_nearest(d2, visit_time, k):
     """(K, V) the K = K_NEAREST nearest visited voxels of every voxel from the (V, V) squared
     distances (inf to unvisited voxels), earliest visited first on ties, −1 (inf) where fewer are
-    visited: k rounds of a lexicographic argmin; the rounds beyond k are left at −1."""
+    visited: k rounds of a lexicographic argmin (`readings.kept_nearest`: K_NEAREST or 0); the
+    rounds beyond k are left at −1."""
     V = d2.shape[0]
     big = jnp.iinfo(jnp.int32).max
     kn = [jnp.full((V,), -1, jnp.int32)] * K_NEAREST
@@ -92,8 +93,8 @@ def _k_nearest(d2, visit_time, k):
 
 def dense_inputs(scenario, loglik, visit_time, last, horizon, k: int = K_NEAREST) -> ReadingInputs:
     """A reading's inputs recomputed from the evidence and the path alone (reference for the
-    generic kernel's incremental bookkeeping). `k`: how many of the K nearest to rank (0 for
-    readings that do not read them: left at −1 and inf)."""
+    generic kernel's incremental bookkeeping). `k`: how many of the K nearest to rank
+    (`readings.kept_nearest`; 0 leaves them at −1 and inf)."""
     shape = scenario.shape
     V, N = loglik.shape
     big = jnp.iinfo(jnp.int32).max
@@ -121,8 +122,7 @@ def dense_inputs(scenario, loglik, visit_time, last, horizon, k: int = K_NEAREST
 def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, config):
     """The next target under any reading and policy, every map recomputed: (target, finite)."""
     shape = scenario.shape
-    k = K_NEAREST if inputs_read(config.reading) & {"knearest", "d2_knearest"} else 0
-    x = dense_inputs(scenario, loglik, visit_time, last, config.horizon, k)
+    x = dense_inputs(scenario, loglik, visit_time, last, config.horizon, kept_nearest(config.reading))
     maps = as_maps(get_reading(config.reading)(x, params))
     S = policy_saliency(maps.omega, maps.S, shape, config.policy)
     dv = (x.coords - x.coords[last]).astype(jnp.float32)

@@ -5,7 +5,7 @@ visit and place on the path, the nearest-visited bookkeeping by a strict-distanc
 one precomputed offset table (as `incremental.trial`) — then calls the reading
 (`hapjax.model.readings`) for the maps, scores them and lets the policy (`hapjax.model.policies`)
 pick the next touch. The K nearest visited voxels are kept (`insert_nearest`) only for readings
-that read them (`readings.inputs_read`). A batch's trials run through a pool of slots
+that read them (`readings.kept_nearest`). A batch's trials run through a pool of slots
 (`pool.run_pool`). With `nearest` or `prior` and `pi_tar` it gives the window kernel's trials
 touch for touch (tested); the window kernel is the faster path for those.
 """
@@ -35,7 +35,7 @@ from hapjax.model import target as tar
 from hapjax.model.materials import MaterialTable
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.policies import get_policy, pick, policy_saliency
-from hapjax.model.readings import BIG, K_NEAREST, ReadingInputs, as_maps, get_reading, inputs_read
+from hapjax.model.readings import BIG, K_NEAREST, ReadingInputs, as_maps, get_reading, kept_nearest
 from hapjax.model.scenarios import Scenario
 
 
@@ -130,7 +130,7 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
     B = min(SLOTS if slots is None else max(1, int(slots)), n)
     a, b = scenario.task[0], scenario.task[1]
     reading = get_reading(config.reading)
-    K = K_NEAREST if inputs_read(config.reading) & {"knearest", "d2_knearest"} else 0
+    K = kept_nearest(config.reading)
     get_policy(config.policy)                 # a bad name fails before tracing the trial
     d2_table = offsets_sq(shape)
     coords = unflatten(jnp.arange(V, dtype=jnp.int32), shape)
