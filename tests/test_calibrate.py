@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hapjax.studies import calibrate
 from hapjax.model.materials import default_table, default_table_metadata, load_table
+from hapjax.studies import calibrate
 
 # Targets of the calibration, stated for the exact model at 4000 trials per material.
 TARGET_TV = 0.05

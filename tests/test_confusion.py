@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from hapjax.engine import classify
-from hapjax.studies import confusion as cf
 from hapjax.io.cli import main
 from hapjax.model.materials import default_table, default_table_metadata
+from hapjax.studies import confusion as cf
 
 PAPER_DIR = Path(cf.__file__).resolve().parents[1] / "data" / "paper"
 

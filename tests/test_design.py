@@ -5,12 +5,12 @@ import itertools
 from pathlib import Path
 
 import pytest
+from test_sweep import assert_same_files, files_of
 
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
 from hapjax.studies import sweep
 from hapjax.studies.sweep.design import design_text, parse_design, product_axes, read_design
-from test_sweep import assert_same_files, files_of
 
 
 def cli(argv, capsys):

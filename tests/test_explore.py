@@ -16,16 +16,15 @@ from pathlib import Path
 import jax
 import numpy as np
 import pytest
+import reference as R
 
-from hapjax.io import cli
-from hapjax.errors import HapjaxError
-from hapjax.studies.simulate import simulate
 from hapjax.engine.kernels import trial, trial_keys, unflatten
+from hapjax.errors import HapjaxError
+from hapjax.io import cli
 from hapjax.model.materials import default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
-
-import reference as R
+from hapjax.studies.simulate import simulate
 
 NAMES = ("I", "II", "III")
 FILLS = ("nearest", "prior")

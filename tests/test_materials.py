@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from hapjax.io.cli import build_parser, main
 from hapjax.errors import HapjaxError
+from hapjax.io.cli import build_parser, main
 from hapjax.model.materials import COLUMNS, MATERIAL_NAMES, NUMERIC, default_table, load_table
 
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reference as R
 import yaml
 
-import reference as R
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
 from hapjax.model.materials import load_table

@@ -15,9 +15,9 @@ from scipy.stats import norm
 
 from hapjax.engine import classify
 from hapjax.engine import rng as hrng
-from hapjax.studies import confusion as cf
 from hapjax.model import perception as per
 from hapjax.model.materials import MaterialTable
+from hapjax.studies import confusion as cf
 
 RTOL = 1e-5
 B = 1024  # one trial-batch shape shared by most tests: fewer compiles
@@ -149,7 +149,7 @@ def test_sense_is_the_noisy_gaussian():
     t = random_table(np.random.default_rng(3), 10)
     keys = trial_keys(64)
     for m, lam in ((0, 0.0), (4, 0.5), (9, 1.0)):
-        s = np.asarray(jax.vmap(lambda kk: per.sense(kk, t, m, lam))(keys), np.float64)
+        s = np.asarray(jax.vmap(lambda kk, m=m, lam=lam: per.sense(kk, t, m, lam))(keys), np.float64)
         z = np.asarray(jax.vmap(lambda kk: jax.random.normal(kk, (2,)))(keys), np.float64)
         p = as64(t)
         sE = np.sqrt(p["sigma_E"][m] ** 2 + (lam * p["mu_E"][m]) ** 2)

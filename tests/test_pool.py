@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import reference as R
 
 from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys
 from hapjax.engine.kernels.dense import dense_inputs
@@ -25,8 +26,6 @@ from hapjax.model.materials import default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
 from hapjax.studies.simulate import default_chunk, simulate
-
-import reference as R
 
 REPO = Path(__file__).resolve().parents[1]
 KNN3 = str(REPO / "examples" / "my_reading.py") + ":knn3"

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reference as R
+from test_explore import assert_same_trials, ref_scenario, replay
 
 import hapjax
 from hapjax.errors import HapjaxError
@@ -20,9 +22,6 @@ from hapjax.model.materials import default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
 from hapjax.studies.simulate import simulate
-
-import reference as R
-from test_explore import assert_same_trials, ref_scenario, replay
 
 REPO = Path(__file__).resolve().parents[1]
 KNN3 = str(REPO / "examples" / "my_reading.py") + ":knn3"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from hapjax.engine import runner
-from hapjax.errors import HapjaxError
 from hapjax.engine.runner import ChunkStore
+from hapjax.errors import HapjaxError
 
 
 def _store(tmp_path, cfg=None, n=5, size=3, name="run"):

@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reference as R
 
 from hapjax.io import cli
 from hapjax.model.scenarios import benchmark_mask, builtin_scenarios, load_scenario, make_scenario
-
-import reference as R
 
 GOLDEN_PATH = Path("/work/shared/golden.json")
 GOLDEN = json.loads(GOLDEN_PATH.read_text()) if GOLDEN_PATH.exists() else None

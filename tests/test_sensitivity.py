@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from test_sweep import assert_same_files
 
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
 from hapjax.studies import sensitivity as gsa
 from hapjax.studies.study_file import load_study, read_yaml
 from hapjax.studies.sweep.design import read_design
-from test_sweep import assert_same_files
 
 REPO = Path(__file__).resolve().parents[1]
 GLOBAL = REPO / "studies" / "global.yaml"

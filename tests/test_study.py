@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hapjax.io.cli import main
 from hapjax.errors import HapjaxError
+from hapjax.io.cli import main
 from hapjax.studies.study_file import load_study, parse_study, prepare_study, read_yaml
 
 REPO = Path(__file__).resolve().parents[1]

@@ -18,10 +18,10 @@ import pytest
 
 from hapjax.engine import classify
 from hapjax.engine import kernels as explore
-from hapjax.studies import sweep
-from hapjax.io.cli import main
 from hapjax.errors import HapjaxError
+from hapjax.io.cli import main
 from hapjax.model.params import PARAMS
+from hapjax.studies import sweep
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -396,7 +396,8 @@ def spec_table():
 
 # ------------------------------------------------------------------ fuzz
 
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st
 
 
 def _finite_fields(path):
@@ -473,8 +474,8 @@ def test_cli_asks_for_one_cpu_device_per_core(monkeypatch):
     never over an explicit XLA_FLAGS setting, and HAPJAX_CPU_DEVICES overrides the core count."""
     import sys
 
-    from hapjax.io import cli
     from hapjax.errors import HapjaxError
+    from hapjax.io import cli
 
     monkeypatch.delitem(sys.modules, "jax")
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_enable_fast_math=false")

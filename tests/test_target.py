@@ -11,11 +11,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import reference as R
 
 from hapjax.model import target as tar
 from hapjax.model.params import ExploreParams
-
-import reference as R
 
 GOLDEN = json.loads(Path("/work/shared/golden.json").read_text()) if Path("/work/shared/golden.json").exists() else None
 needs_golden = pytest.mark.skipif(GOLDEN is None, reason="/work/shared/golden.json not available")

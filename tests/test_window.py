@@ -15,16 +15,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+import reference as R
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from jax.scipy.special import betaln
 
 from hapjax.engine import kernels as ex
+from hapjax.model import target as tar
 from hapjax.model.materials import default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
 from hapjax.model.scenarios import builtin_scenarios, make_scenario
-from hapjax.model import target as tar
-
-import reference as R
 
 H = 40
 B = 8
@@ -179,7 +179,7 @@ def test_flat_saliency_is_the_padded_saliency():
     rng = np.random.default_rng(1)
     for blk in [(7, 9), (5, 6, 7)]:
         om = jnp.asarray(np.round(rng.random((4,) + blk) * 2**20) / 2**20, jnp.float32)
-        ref = np.asarray(jax.vmap(lambda q: tar.saliency_of_padded(q, len(blk)))(om))
+        ref = np.asarray(jax.vmap(lambda q, blk=blk: tar.saliency_of_padded(q, len(blk)))(om))
         st = tuple(int(np.prod(blk[i + 1:])) for i in range(len(blk)))
         flat = np.asarray(tar.saliency_of_flat(om.reshape(4, -1), st))
         k = np.arange(flat.shape[1]) + sum(st)
@@ -240,7 +240,7 @@ def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
     i = np.asarray(tar.inhibition(d, jnp.float32(1.01), jnp.float32(9.0)))
     assert np.all(np.isfinite(i)) and np.all((i >= 0) & (i <= 1)), i
     for shape in [(9, 11, 5), (30, 60, 1), (31, 7, 3)]:
-        t = jax.vmap(lambda q: ex.log_inhibition_table(q, shape))(ex.broadcast_params(ExploreParams(), 3))
+        t = jax.vmap(lambda q, shape=shape: ex.log_inhibition_table(q, shape))(ex.broadcast_params(ExploreParams(), 3))
         assert np.all(np.isfinite(np.asarray(t))), shape
 
 

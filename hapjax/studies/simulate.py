@@ -168,7 +168,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         if mesh is not None:
             p, keys = shard_batch((p, keys), mesh)
         res = run_batch(tab, scn, p, keys, config, trace, kernel, mesh)
-        res = jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res)
+        res = jax.tree_util.tree_map(lambda x, n=n: np.asarray(x)[:n], res)
         check_finite_maps(res, config, cid)
         parts.append(res)
         if bar:

@@ -167,7 +167,7 @@ def run(args):
     else:
         for i in range(len(noises)):
             level_files(out / dirs[i], i)
-        for j, s in enumerate(samples):  # the first level's tables and heatmaps also at the top
+        for s in samples:  # the first level's tables and heatmaps also at the top
             for ext in ("csv", "png"):
                 name = f"confusion_k{s - 1}.{ext}"
                 shutil.copyfile(out / dirs[0] / name, out / name)
