@@ -18,7 +18,9 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "simulate": "hapjax.studies.simulate", "ExploreRun": "hapjax.studies.simulate",
-    "ExploreParams": "hapjax.model.params", "ExploreConfig": "hapjax.model.params", "PARAMS": "hapjax.model.params",
+    "ExploreParams": "hapjax.model.params", "ExploreConfig": "hapjax.model.config", "PARAMS": "hapjax.model.settings",
+    "register_reading": "hapjax.model.readings", "readings": "hapjax.model.readings",
+    "register_policy": "hapjax.model.policies", "policies": "hapjax.model.policies", "PolicyInputs": "hapjax.model.policies",
     "MaterialTable": "hapjax.model.materials", "load_table": "hapjax.model.materials", "default_table": "hapjax.model.materials",
     "Scenario": "hapjax.model.scenarios", "load_scenario": "hapjax.model.scenarios", "make_scenario": "hapjax.model.scenarios",
     "HapjaxError": "hapjax.errors",

@@ -21,8 +21,9 @@ import reference as R
 from hapjax.engine.kernels import trial, trial_keys, unflatten
 from hapjax.errors import HapjaxError
 from hapjax.io import cli
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import default_table
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
 from hapjax.studies.simulate import simulate
 

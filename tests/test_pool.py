@@ -22,14 +22,15 @@ from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys
 from hapjax.engine.kernels.dense import dense_inputs
 from hapjax.engine.kernels.generic import insert_nearest
 from hapjax.model import readings as rd
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import default_table
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
 from hapjax.studies.simulate import default_chunk, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 KNN3 = str(REPO / "examples" / "my_reading.py") + ":knn3"
-FIELDS = ("l", "gamma", "gamma_per_l", "covered", "path", "e", "c", "active", "n_full")
+FIELDS = ("l", "gamma", "gamma_per_l", "covered", "path", "e", "c", "active", "bad")
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,9 @@ import hapjax
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
 from hapjax.model import readings as rd
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import default_table
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import builtin_scenarios
 from hapjax.studies.simulate import simulate
 

@@ -20,7 +20,7 @@ from hapjax.engine import classify
 from hapjax.engine import kernels as explore
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
-from hapjax.model.params import PARAMS
+from hapjax.model.settings import PARAMS
 from hapjax.studies import sweep
 
 REPO = Path(__file__).resolve().parents[1]
@@ -442,8 +442,9 @@ _dense_maps = jax.jit(explore.dense_maps, static_argnames=("config",))
 
 def _check_maps(spec, vals, scen):
     from hapjax.model import perception as per
+    from hapjax.model.config import ExploreConfig
     from hapjax.model.materials import load_table
-    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.params import ExploreParams
     from hapjax.model.scenarios import load_scenario
 
     table = load_table()

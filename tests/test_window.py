@@ -22,8 +22,9 @@ from jax.scipy.special import betaln
 
 from hapjax.engine import kernels as ex
 from hapjax.model import target as tar
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import default_table
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import builtin_scenarios, make_scenario
 
 H = 40

@@ -109,3 +109,4 @@ def raw_key_data(keys: jax.Array) -> jax.Array:
 
 
 
+

@@ -75,7 +75,7 @@ def animate_trial(table, scenario, params, config, path_xyz, e, c, l, out_path, 
         for ln, pt in lines:
             ln.set_data(p[:, 0], p[:, 1])
             pt.set_data([p[-1, 0]], [p[-1, 1]])
-        sup.set_text(f"Scenario {scenario.name} ({config.fill}): touch {j + 1}/{l}")
+        sup.set_text(f"Scenario {scenario.name} ({config.reading}): touch {j + 1}/{l}")
         return ims
 
     fig.tight_layout(rect=(0, 0, 1, 0.93))

@@ -16,7 +16,27 @@ from hapjax import __version__
 from hapjax.errors import HapjaxError
 
 
+class _NamesHelp(argparse.HelpFormatter):
+    """Help strings may name what a choice takes today — %(readings)s, %(policies)s, %(ties)s —
+    looked up in its one home (`hapjax.model.settings.PARAMS`) only when help is printed."""
+
+    def _get_help_string(self, action):
+        h = super()._get_help_string(action) or ""
+        for name in ("reading", "policy", "tie"):
+            tag = f"%({'policie' if name == 'policy' else name}s)s"
+            if tag in h:
+                from hapjax.model.settings import PARAMS
+
+                h = h.replace(tag, PARAMS[name].allowed().removeprefix("one of ").replace("%", "%%"))
+        return h
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kw):
+        base = kw.get("formatter_class", argparse.HelpFormatter)
+        kw["formatter_class"] = type("Help", (_NamesHelp, base), {})
+        super().__init__(*args, **kw)
+
     def error(self, message):  # one line, exit 2, like HapjaxError
         sys.stderr.write(f"hapjax: error: {message}\n")
         sys.exit(2)

@@ -22,11 +22,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib.util
 import inspect
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, NamedTuple
 
 import jax
@@ -35,6 +33,8 @@ import numpy as np
 
 from hapjax.errors import HapjaxError
 from hapjax.model import target as tar
+from hapjax.model.params import ExploreParams
+from hapjax.model.registry import Registry, is_file_spec  # noqa: F401  (is_file_spec: public here too)
 
 BIG = np.iinfo(np.int32).max
 #: How many nearest visited voxels `ReadingInputs.knearest` lists.
@@ -166,44 +166,27 @@ BUILTIN = {
     "nearest-all": nearest_all,
     "decay-omega": decay_omega,
 }
-#: The readings the window kernel implements directly (each also runs on the generic kernel).
-FAST_READINGS = ("nearest", "prior")
-_REGISTRY: dict[str, Callable] = dict(BUILTIN)
 
 
 # ============================================================================ the registry
 
 def readings() -> tuple[str, ...]:
     """The names a reading may be given by: built-ins first, then the registered ones."""
-    return tuple(_REGISTRY)
+    return READINGS.names()
 
 
 def get_reading(name: str) -> Callable:
     """The function of a registered reading (built-in, `register_reading`, or a loaded file)."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise HapjaxError(f"reading {name!r} is not registered (known: {', '.join(_REGISTRY)}; "
-                          "a file of your own: FILE.py:NAME)") from None
+    return READINGS.get(name)
 
 
-def register_reading(name: str, fn: Callable, *, shape=(6, 5, 1), n_materials: int = 10) -> str:
+def register_reading(name: str, fn: Callable) -> str:
     """Add reading `fn` under `name` after checking it (`check_reading`) on a small example grid.
 
     Raises:
       HapjaxError: a taken name, a bad signature, wrong output shapes or non-finite values.
     """
-    if not isinstance(name, str) or not name or "," in name:
-        raise HapjaxError(f"reading name {name!r} must be a non-empty string without commas")
-    if name in _REGISTRY and _REGISTRY[name] is not fn:
-        raise HapjaxError(f"reading {name!r} is already registered")
-    check_reading(fn, name, shape, n_materials)
-    _REGISTRY[name] = fn
-    return name
-
-
-def is_file_spec(name: str) -> bool:
-    return isinstance(name, str) and ".py:" in name
+    return READINGS.register(name, fn)
 
 
 def resolve_reading(name: str) -> str:
@@ -211,23 +194,7 @@ def resolve_reading(name: str) -> str:
 
     Returns the name to put in `ExploreConfig.reading`.
     """
-    if name in _REGISTRY:
-        return name
-    if not is_file_spec(name):
-        get_reading(name)                       # raises, listing what is known
-    path, _, attr = name.rpartition(":")
-    p = Path(path)
-    if not p.is_file():
-        raise HapjaxError(f"reading {name!r}: no such file {path!r}")
-    spec = importlib.util.spec_from_file_location(f"hapjax_user_reading_{abs(hash(str(p.resolve())))}", p)
-    mod = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(mod)
-    except Exception as e:  # the user's module: any error is theirs, reported in one line
-        raise HapjaxError(f"reading {name!r}: {path} failed to import ({type(e).__name__}: {e})") from None
-    if not attr or not hasattr(mod, attr):
-        raise HapjaxError(f"reading {name!r}: {path} has no function {attr!r}")
-    return register_reading(name, getattr(mod, attr))
+    return READINGS.resolve(name)
 
 
 def check_reading(fn, name: str, shape=(6, 5, 1), n_materials: int = 10) -> None:
@@ -243,8 +210,6 @@ def check_reading(fn, name: str, shape=(6, 5, 1), n_materials: int = 10) -> None
         sig.bind(None, None)
     except (TypeError, ValueError):
         raise HapjaxError(f"reading {name!r} must take two arguments (inputs, params)") from None
-    from hapjax.model.params import ExploreParams
-
     x = example_inputs(shape, n_materials)
     V = int(np.prod(shape))
     params = ExploreParams().as_arrays()
@@ -268,8 +233,6 @@ def check_reading(fn, name: str, shape=(6, 5, 1), n_materials: int = 10) -> None
 def inputs_read(name: str) -> frozenset[str]:
     """The fields of `ReadingInputs` that reading `name` reads: those its jaxpr on an example
     trial consumes. The kernels keep the costly ones (`knearest`, …) only for such readings."""
-    from hapjax.model.params import ExploreParams
-
     fn = get_reading(name)
     x = example_inputs()
     names = [f.name for f in dataclasses.fields(ReadingInputs) if not f.metadata.get("static")]
@@ -323,3 +286,7 @@ def example_inputs(shape=(6, 5, 1), n_materials: int = 10, seed: int = 0, n_visi
         path=jnp.asarray(path),
         n_visited=jnp.int32(len(visits)), last=jnp.int32(visits[-1]), coords=jnp.asarray(coords),
         task=task, shape=tuple(shape))
+
+
+#: The readings by name (`hapjax.model.registry.Registry`): the built-ins, then the user's.
+READINGS = Registry("reading", BUILTIN, check_reading)

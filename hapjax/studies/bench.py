@@ -127,8 +127,9 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
       compile_s, peak_rss_mb, the ratios to the NumPy and dense baselines, and the machine.
     """
     from hapjax.engine import kernels as ex
+    from hapjax.model.config import ExploreConfig
     from hapjax.model.materials import default_table
-    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.params import ExploreParams
     from hapjax.model.readings import resolve_reading
     from hapjax.model.scenarios import load_scenario
     from hapjax.studies.simulate import default_chunk, simulate

@@ -6,9 +6,10 @@ model and records the MAP decision after 1, 2, …, n_samples samples (ties → 
 
 Random numbers (the key convention; `hapjax sweep --study confusion` folds in the same way):
 
-* trial t of material m in setting s uses the key
-  ``fold_in(fold_in(fold_in(jax.random.key(seed), s), m), t)``; in `confusion_counts` the
-  setting s of a noise level is its position in `noises` (0 for a single level);
+* trial t of material m uses the key ``fold_in(fold_in(fold_in(jax.random.key(seed), r), m), t)``
+  with stream r = 0 for every noise level under common random numbers (the default: a level's
+  counts do not depend on which other levels are run, nor on its position), or r = the level's
+  position in `noises` under ``streams='independent'`` (`hapjax.engine.rng.stream_index`);
 * the normals of one trial are ``jax.random.normal(trial_key, (n_samples, 2))`` under JAX's
   default ``jax_threefry_partitionable=True`` (row j = sample j, columns E, C). Partitionable
   threefry hashes the flat element index as its counter, so the first k rows do not depend on
@@ -16,7 +17,7 @@ Random numbers (the key convention; `hapjax sweep --study confusion` folds in th
   property). hapjax computes this stream itself with an unrolled, bit-identical threefry
   (JAX's CPU lowering of threefry is a rolled loop, several times slower), so the stream is
   also independent of that flag;
-* results never depend on the chunking: every trial's key follows from (seed, s, m, t) only.
+* results never depend on the chunking: every trial's key follows from (seed, r, m, t) only.
 
 The jitted core (`classify_batch` and the kernels of the chunk driver) does no IO; statistics
 (Wilson intervals, total-variation distances) and the paper's CSV layout are plain NumPy below.
@@ -36,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hapjax.engine.classify import _chunk_cells
+from hapjax.engine.streams import stream_index
 from hapjax.errors import HapjaxError
 from hapjax.model.materials import MaterialTable
 
@@ -101,7 +103,7 @@ def validate_study(trials, samples, noises, seed, chunk) -> tuple[int, tuple, tu
 
 
 def confusion_counts(table: MaterialTable, trials: int, samples=(1, 5), noises=(0.5,), seed: int = 0,
-                     chunk: int = DEFAULT_CHUNK, progress: bool = False) -> np.ndarray:
+                     chunk: int = DEFAULT_CHUNK, progress: bool = False, streams: str = "common") -> np.ndarray:
     """Confusion tables of the perception study (paper Table I), for several λ and sample counts.
 
     Trials are enumerated material-major (all trials of M1, then M2, …) and classified `chunk`
@@ -113,10 +115,11 @@ def confusion_counts(table: MaterialTable, trials: int, samples=(1, 5), noises=(
       trials: trials per true material (the paper: 400).
       samples: sample counts k+1 to tabulate, e.g. (1, 5) for the paper's k=0 and k=4; all
         come from the same trials (decisions after 1, …, max(samples) samples).
-      noises: λ levels; level i is setting i of the key convention.
+      noises: λ levels; level i draws stream 0 (`streams='common'`) or stream i ('independent').
       seed: base seed.
       chunk: trials per chunk (a few jitted kernel calls each).
       progress: show a tqdm bar on stderr.
+      streams: 'common' or 'independent' (`hapjax.engine.rng.STREAMS`).
 
     Returns:
       (len(noises), len(samples), N, N) int64 counts, rows true, columns perceived; each row
@@ -133,6 +136,7 @@ def confusion_counts(table: MaterialTable, trials: int, samples=(1, 5), noises=(
     n_chunks = -(-total // chunk)
     k_max = max(samples)
     take = tuple(s - 1 for s in samples)
+    stream = stream_index(streams, np.arange(len(noises)))
     seed_data = jax.random.key_data(jax.random.key(seed))
     out = np.zeros((len(noises), len(samples), n, n), np.int64)
     bar = None
@@ -148,7 +152,7 @@ def confusion_counts(table: MaterialTable, trials: int, samples=(1, 5), noises=(
             for c in range(n_chunks + 1):
                 nxt = None
                 if c < n_chunks:
-                    nxt = (_chunk_cells(table, seed_data, jnp.uint32(s), jnp.float32(lam),
+                    nxt = (_chunk_cells(table, seed_data, jnp.uint32(stream[s]), jnp.float32(lam),
                                         jnp.int32(c * chunk), jnp.int32(trials),
                                         n_samples=k_max, take=take, chunk=chunk),
                            min(chunk, total - c * chunk))

@@ -202,7 +202,8 @@ def stage_animation(cfg, out: Path, table, log) -> dict:
     if not cfg.animate:
         return {"skipped": "quick run"}
     from hapjax.io.animate import animate_trial
-    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.config import ExploreConfig
+    from hapjax.model.params import ExploreParams
     from hapjax.model.scenarios import load_scenario
 
     files = []
@@ -224,7 +225,8 @@ def stage_ladder(cfg, out: Path, table, log) -> dict:
     the S map at the first such step after the path has settled on the edge (figure)."""
     from hapjax.io.animate import replay_maps
     from hapjax.io.plots.readings import plot_ladder
-    from hapjax.model.params import ExploreConfig, ExploreParams
+    from hapjax.model.config import ExploreConfig
+    from hapjax.model.params import ExploreParams
     from hapjax.model.scenarios import load_scenario
 
     sc = load_scenario("I", table)

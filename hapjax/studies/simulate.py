@@ -28,8 +28,9 @@ from hapjax.engine.devices import (
 )
 from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys, unflatten
 from hapjax.errors import HapjaxError
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable, default_table
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import Scenario, load_scenario
 
 
@@ -117,7 +118,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         (default 'nearest') or 'FILE.py:NAME'; `fill` is its older name ('nearest'|'prior').
       policy: the next-touch rule (`hapjax.model.policies`; default 'pi_tar', the paper's).
       tie: argmax ties, 'first' (lowest index) or 'random'.
-      seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t).
+      seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t); setting 0 (the
+        default) is the common stream every sweep setting draws (`hapjax.engine.streams`), so a
+        run here gives the trials of any sweep setting with the same parameters and seed.
       chunk: trials per compiled batch (default `default_chunk(config)`: 256 on the window
         kernel, 4096 on the generic kernel, whose slots refill as trials stop, so that memory
         follows its slots, not the chunk).
@@ -198,13 +201,15 @@ def default_chunk(config: ExploreConfig, kernel: str = "fast") -> int:
 
 
 def check_finite_maps(res, config: ExploreConfig, trial_ids) -> None:
-    """Raise if the generic kernel flagged a non-finite map of the reading in some trial."""
-    if config.fast or res.n_full is None or res.n_full.shape[-1] != 1:
+    """Raise if the generic kernel flagged a trial: a non-finite map of the reading, or a policy's
+    index outside the grid, at some touch."""
+    if res.bad is None:
         return
-    bad = np.flatnonzero(res.n_full[:, 0])
+    bad = np.flatnonzero(res.bad)
     if bad.size:
-        raise HapjaxError(f"reading {config.reading!r} returned a non-finite map (NaN or inf) in "
-                          f"{bad.size} trial(s), the first trial {int(trial_ids[bad[0]])}")
+        raise HapjaxError(f"reading {config.reading!r} with policy {config.policy!r} gave a non-finite map "
+                          f"(NaN or inf) or an index outside the grid in {bad.size} trial(s), the first "
+                          f"trial {int(trial_ids[bad[0]])}")
 
 
 def paper_table2() -> dict[str, dict[str, np.ndarray]]:

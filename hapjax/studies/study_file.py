@@ -3,8 +3,8 @@
 A study file (see `studies/noise.yaml`)::
 
     out: results/studies/noise  # default output folder (relative to the working directory)
-    seed: 0                     # defaults for every sub-study: seed, trials, chunk, materials,
-    trials: 20                  # scenarios (explore only)
+    seed: 0                     # defaults for every sub-study: seed, streams, trials, chunk,
+    trials: 20                  # materials, scenarios (explore only)
     studies:
       recognition:              # subfolder name
         study: confusion
@@ -38,12 +38,12 @@ from pathlib import Path
 from hapjax.errors import HapjaxError
 
 STUDY_FORMAT = "hapjax-study/1"
-TOP_KEYS = ("name", "description", "out", "seed", "trials", "chunk", "materials", "scenarios",
+TOP_KEYS = ("name", "description", "out", "seed", "streams", "trials", "chunk", "materials", "scenarios",
             "studies")
 SUB_KEYS = ("study", "description", "scenarios", "materials", "settings", "design", "figure", "trials", "seed",
-            "chunk", "outputs", "method", "parameters", "base_samples", "metrics", "second_order",
+            "streams", "chunk", "outputs", "method", "parameters", "base_samples", "metrics", "second_order",
             "levels", "resamples", "confidence")
-INHERITED = ("seed", "trials", "chunk", "materials", "scenarios")
+INHERITED = ("seed", "streams", "trials", "chunk", "materials", "scenarios")
 METHOD_ONLY = ("parameters", "base_samples", "metrics", "second_order", "levels", "resamples",
                "confidence")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -153,7 +153,8 @@ def parse_study(doc: dict, source: str = "study") -> Study:
                 if extra:
                     raise HapjaxError(f"{extra[0]!r} needs 'method' (sobol or morris)")
             spec = make_spec(sub["study"], kw["trials"], sets, scenarios=kw["scenarios"],
-                             materials=kw["materials"], seed=seed, outputs=outputs, design=design)
+                             materials=kw["materials"], seed=seed, outputs=outputs, design=design,
+                             streams="common" if kw["streams"] is None else kw["streams"])
             chunk = None if kw["chunk"] is None else check_int("chunk", kw["chunk"], 1)
             figure = sub.get("figure")
             if figure is not None and (figure not in FIGURES or sub["study"] != "explore"):

@@ -14,8 +14,9 @@ from hapjax.engine.kernels.generic import trials_generic
 from hapjax.engine.kernels.incremental import trial
 from hapjax.engine.kernels.window import trials_window, window_fits
 from hapjax.errors import HapjaxError
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import Scenario
 
 #: "fast" (the engine): `window.trials_window`, windowed argmax with proof; "incremental":

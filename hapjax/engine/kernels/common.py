@@ -31,7 +31,9 @@ class TrialResult:
     e: jax.Array | None = None
     c: jax.Array | None = None
     active: jax.Array | None = None    # touch j happened (j < l)
-    n_full: jax.Array | None = None    # windowed kernel: (levels,) touches past each window level
+    n_full: jax.Array | None = None    # window kernel: (levels,) touches past each window level
+    bad: jax.Array | None = None       # generic kernel: a touch's reading gave a non-finite map or
+                                       # the policy an index outside the grid
 
 
 def flat_index(xyz, shape):

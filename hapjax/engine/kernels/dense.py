@@ -19,8 +19,9 @@ from hapjax.engine.kernels.common import (
 )
 from hapjax.model import perception as per
 from hapjax.model import target as tar
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.policies import pick, policy_saliency
 from hapjax.model.readings import K_NEAREST, ReadingInputs, as_maps, get_reading, kept_nearest
 from hapjax.model.scenarios import Scenario
@@ -55,7 +56,7 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     U = jnp.where(visited, tar.uncertainty(lp), 1.0)
     Om = jnp.where(visited, tar.omega(lp, a, b), 0.5)
     coords = unflatten(jnp.arange(loglik.shape[0]), shape).astype(jnp.float32)
-    if config.fill == "nearest":
+    if config.reading == "nearest":
         diff = coords[:, None, :] - coords[None, :, :]
         d2 = jnp.sum(diff * diff, axis=-1)                         # (V, V)
         d2 = jnp.where(visited[None, :], d2, jnp.inf)
@@ -125,10 +126,8 @@ def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, conf
     x = dense_inputs(scenario, loglik, visit_time, last, config.horizon, kept_nearest(config.reading))
     maps = as_maps(get_reading(config.reading)(x, params))
     S = policy_saliency(maps.omega, maps.S, shape, config.policy)
-    dv = (x.coords - x.coords[last]).astype(jnp.float32)
-    I = tar.inhibition(jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape), params.alpha, params.beta)
-    return pick(params, config, shape, tar.log_beta(I, params.beta_I_a, params.beta_I_b), maps.omega, maps.U, S,
-                x.visited, covered, scenario.benchmark.reshape(-1), x.coords, last, key, j)
+    return pick(params, config, shape, None, maps.omega, maps.U, S, x, covered, scenario.benchmark.reshape(-1),
+                key, j)
 
 
 def trial_dense(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: jax.Array,

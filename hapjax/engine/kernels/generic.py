@@ -32,8 +32,9 @@ from hapjax.engine.kernels.common import (
 from hapjax.engine.kernels.pool import SLOTS, run_pool
 from hapjax.model import perception as per
 from hapjax.model import target as tar
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.policies import get_policy, pick, policy_saliency
 from hapjax.model.readings import BIG, K_NEAREST, ReadingInputs, as_maps, get_reading, kept_nearest
 from hapjax.model.scenarios import Scenario
@@ -122,8 +123,9 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         not depend on it.
 
     Returns:
-      TrialResult with a leading trial axis (n,); `n_full` (n, 1) is 1 where a reading's map was
-      not finite at some touch (`simulate` reports it).
+      TrialResult with a leading trial axis (n,); `bad` (n,) is True where a reading's map was
+      not finite, or the policy picked an index outside the grid, at some touch (`simulate`
+      reports it).
     """
     shape = scenario.shape
     V, N, H, n = scenario.materials.size, table.n, config.horizon, keys.shape[0]
@@ -218,12 +220,11 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         S = policy_saliency(omega_map, S if S.shape[0] == V else None, shape, config.policy)
         return S, _window_at(LI_table, unflatten(s.target, shape), shape).reshape(-1)
 
-    def score_and_pick(p, key, j, s: GenericState, active, maps, S, LI):
+    def score_and_pick(p, key, j, s: GenericState, active, x: ReadingInputs, maps, S, LI):
         """One trial: the log densities and the policy's pick."""
         omega_map, U_map, _ = maps
-        nxt, finite = pick(p, config, shape, LI, omega_map, U_map, S, s.first_visit < BIG, s.covered, bench,
-                           coords, s.target, key, j)
-        return dataclasses.replace(s, target=nxt, bad=s.bad | (active & ~finite))
+        nxt, ok = pick(p, config, shape, LI, omega_map, U_map, S, x, s.covered, bench, key, j)
+        return dataclasses.replace(s, target=nxt, bad=s.bad | (active & ~ok))
 
     def step(sl: Slots, j, i):
         v = sl.s.target
@@ -238,9 +239,9 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         # S and log P(I|O) apart from the log densities: the Sobel's shifted reads and the
         # table's dynamic slice in one loop fusion with them ran as scalar code
         S, LI = _materialize(jax.vmap(saliency_and_inhibition)(sl.LI, s, maps), i >= 0)
-        s = jax.vmap(score_and_pick)(p, sl.key, j, s, active, maps, S, LI)
+        s = jax.vmap(score_and_pick)(p, sl.key, j, s, active, x, maps, S, LI)
         return dataclasses.replace(sl, s=s), ((v, ec, active) if trace else None)
 
     out, ys = run_pool(step, load, result, init, n, B, H, trace)
     res = _finish(scenario, out["l"], out["gamma"], out["n_cov"], ys, params, trace)
-    return dataclasses.replace(res, n_full=out["bad"].astype(jnp.int32)[:, None])
+    return dataclasses.replace(res, bad=out["bad"])

@@ -25,8 +25,9 @@ from hapjax.engine.kernels.common import (
 )
 from hapjax.model import perception as per
 from hapjax.model import target as tar
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import Scenario
 
 
@@ -69,7 +70,7 @@ def trial(table: MaterialTable, scenario: Scenario, params: ExploreParams, key: 
     LI_table = log_inhibition_table(params, shape)
     d2_table = offsets_sq(shape)
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b)
-    nearest = config.fill == "nearest"
+    nearest = config.reading == "nearest"
 
     init = IncrementalState(
         loglik=jnp.zeros((V, N), jnp.float32), LU=jnp.full((V,), LU_one, jnp.float32),

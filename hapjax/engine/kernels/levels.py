@@ -15,7 +15,7 @@ import numpy as np
 from hapjax.engine.kernels.bounds import _tile_shape, tile_axes, tile_boxes
 from hapjax.engine.kernels.common import max_sq_distance
 from hapjax.errors import HapjaxError
-from hapjax.model.params import ExploreConfig
+from hapjax.model.config import ExploreConfig
 
 #: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
 #: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
@@ -116,7 +116,7 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         lsz = (L.Wb[0] - 2,) + L.Wb[1:] + ((1,) if two_d else ())
         return dataclasses.replace(L, ext=ext, lsz=lsz, lo=sum(L.st) - L.st[0])
 
-    nearest = config.fill == "nearest"
+    nearest = config.reading == "nearest"
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)

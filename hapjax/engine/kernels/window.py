@@ -63,8 +63,9 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
 )
 from hapjax.model import perception as per
 from hapjax.model import target as tar
+from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import MaterialTable
-from hapjax.model.params import ExploreConfig, ExploreParams
+from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import Scenario
 
 #: Safety margin of a window's proof (log units); float rounding of the bound's terms is < 1e-5.

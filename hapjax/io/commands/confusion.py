@@ -29,6 +29,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from hapjax.engine.streams import KEY_RULE, STREAMS
+
 EPILOG = """examples:
   hapjax confusion --out runs/table1                       # the paper's Table I, 400 trials
   hapjax confusion --trials 4000 --samples 1,5 --out runs/t1big
@@ -48,6 +50,9 @@ def register(sub):
     p.add_argument("--noise", default="0.5", metavar="L1,L2",
                    help="noise levels λ (std as a fraction of μ; default 0.5, the paper's)")
     p.add_argument("--seed", default="0", help="base seed (default 0)")
+    p.add_argument("--streams", default="common", choices=STREAMS,
+                   help="random numbers: 'common' (default: every noise level draws the same trials) "
+                        "or 'independent' (each level its own)")
     p.add_argument("--materials", metavar="FILE", help="a YAML or CSV table (default: the shipped, fitted table)")
     p.add_argument("--chunk", default=None, metavar="C", help="trials per jitted call; memory follows it")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -110,7 +115,7 @@ def run(args):
 
     # ---- compute
     counts = cf.confusion_counts(table, trials, samples=samples, noises=noises, seed=seed, chunk=chunk,
-                                 progress=not args.quiet)
+                                 progress=not args.quiet, streams=args.streams)
     rec = cf.recognition(counts)
     results, csv_rows = [], []
     for i, lam in enumerate(noises):
@@ -187,8 +192,10 @@ def run(args):
         "study": "hapjax confusion (paper Table I; noise levels: the paper's bar figure)",
         "trials_per_material": trials, "samples": list(samples), "noise": list(noises), "seed": seed,
         "chunk": chunk,
-        "key_convention": "trial t of material m in setting s: fold_in(fold_in(fold_in(key(seed), s), m), t); "
-                          "s = position of λ in noise; normals = jax.random.normal(trial_key, (max(samples), 2))",
+        "streams": args.streams,
+        "key_convention": KEY_RULE["confusion", args.streams] + ("" if args.streams == "common" else
+                                                                 "; setting = position of λ in noise")
+                          + "; normals = jax.random.normal(trial_key, (max(samples), 2))",
         "noise_model": "e' ~ N(mu_E, sqrt(sigma_E^2 + (noise*mu_E)^2)), likewise C; clean classifier, MAP, "
                        "ties to the lowest index",
         "layout": {"top_level_noise": noises[0],

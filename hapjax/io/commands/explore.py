@@ -18,13 +18,12 @@ def register(sub):
     p.add_argument("--start", help="start voxel x,y,z (required for .npy, overrides YAML)")
     p.add_argument("--task", help="task materials a,b, e.g. M8,M10 (required for .npy)")
     p.add_argument("--trials", type=int, default=10)
-    p.add_argument("--reading", metavar="NAME", help="reading of unvisited voxels: nearest (default), prior, "
-                   "nearest-face, nearest-decay, nearest-all, decay-omega, or FILE.py:NAME")
+    p.add_argument("--reading", metavar="NAME", help="reading of unvisited voxels (default nearest): %(readings)s")
     p.add_argument("--fill", choices=("nearest", "prior"), help="the older name of --reading (nearest, prior)")
     p.add_argument("--policy", default="pi_tar", metavar="NAME",
-                   help="next-touch rule: pi_tar (default, the paper's), greedy-uncertain, random-neighbour, edge-oracle")
+                   help="next-touch rule (default pi_tar, the paper's): %(policies)s")
     p.add_argument("--u-sigma", type=float, default=None, help="σ of nearest-decay and decay-omega (default 1.25)")
-    p.add_argument("--tie", default="first", choices=("first", "random"), help="argmax tie rule")
+    p.add_argument("--tie", default="first", metavar="RULE", help="argmax tie rule (default first): %(ties)s")
     p.add_argument("--noise", type=float, default=0.0, help="λ, sensor noise (Table II: 0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-touches", type=int, default=100)
@@ -46,13 +45,17 @@ def _write(path: Path, text: str):
 def run(args):
     from hapjax.io.plots.explore import figure_scenarios, plot_path
     from hapjax.model.materials import load_table
-    from hapjax.model.params import PARAMS
     from hapjax.model.scenarios import load_scenario
+    from hapjax.model.settings import PARAMS
     from hapjax.studies.simulate import simulate, table2_rows
 
     if args.trials < 1:
         raise HapjaxError(f"trials={args.trials} must be ≥ 1")
     PARAMS["noise"].parse(args.noise)
+    PARAMS["tie"].parse(args.tie)
+    args.policy = PARAMS["policy"].parse(args.policy)
+    if args.reading is not None:
+        args.reading = PARAMS["reading"].parse(args.reading)
     PARAMS["max_touches"].parse(args.max_touches)
     from hapjax.model.params import ExploreParams
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from hapjax.engine.streams import STREAMS
+
 EPILOG = """examples:
   hapjax sweep --study explore --scenario II --trials 20 --set noise=0:1:5 --out runs/noise
   hapjax sweep --study explore --trials 10 --set beta=4.5,9,18 --set fill=nearest,prior --out runs/b
@@ -46,6 +48,9 @@ def register(sub):
                    help="explicit settings instead of --set: a header of parameter names, one row "
                         "per setting (names not given keep their defaults)")
     p.add_argument("--seed", default="0", help="base seed (default 0)")
+    p.add_argument("--streams", default="common", choices=STREAMS,
+                   help="random numbers: 'common' (default: trial t of every setting draws the same numbers) "
+                        "or 'independent' (each setting its own)")
     p.add_argument("--chunk", default=None, help="items per chunk: memory follows it (default: explore 512, confusion 65536)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true", help="replace another run in --out")
@@ -77,7 +82,7 @@ def run(args):
     if args.scenario:
         scen = [s.strip() for a in args.scenario for s in a.split(",")]
     spec = make_spec(args.study, args.trials, [parse_set(s) for s in args.sets], scenarios=scen,
-                     materials=args.materials, seed=args.seed, design=args.design)
+                     materials=args.materials, seed=args.seed, design=args.design, streams=args.streams)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],
                                 num_processes=procs[1], process_id=procs[2])
     out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hapjax.model.params import PARAMS  # noqa: E402
+from hapjax.model.settings import PARAMS  # noqa: E402
 
 LABELS = {"noise": "λ (noise)", "alpha": "α", "beta": "β", "beta_I_a": "P(I|O) a",
           "beta_I_b": "P(I|O) b", "beta_U_a": "P(U|O) a", "beta_U_b": "P(U|O) b",

@@ -14,10 +14,13 @@ and lays it out:
   then (scenario, row). Both forms reach `plan_sweep` as the spec's rows (`SweepSpec.rows()`),
   so grouping, chunking, keys, resume and devices are the same code; a design that *is* a
   product (every combination, in product order) is stored as that product, with identical files.
-- **Keys.** Explore: trial `t` of setting `s` uses `trial_keys(seed, [t], s)`, i.e.
-  `fold_in(fold_in(key(seed), s), t)`. Confusion: `fold_in(fold_in(fold_in(key(seed), s), m), t)`
-  for true material `m` (0-based). Keys depend on nothing else, so results do not depend on
-  `--chunk`, the device count or resumption.
+- **Keys.** Common random numbers by default (`streams='common'`): trial `t` of every setting
+  uses `fold_in(fold_in(key(seed), 0), t)` (explore) or `fold_in(fold_in(fold_in(key(seed), 0),
+  m), t)` for true material `m` (confusion, 0-based), so a setting gives the same trials wherever
+  it sits in a sweep, and two settings differ by their parameters only. `streams='independent'`
+  folds in the setting's index `s` instead of 0. Keys depend on nothing else, so results do not
+  depend on `--chunk`, the device count, the process count, resumption or the order of settings
+  (`hapjax.engine.rng.KEY_RULE`, recorded in the manifest and provenance).
 - **Groups.** Numeric parameters are traced: every numeric value × trial of a group is one item
   of a flat batch axis of `ExploreParams` leaves and keys. Static choices split the settings into
   groups, one compile each: explore groups by (scenario, reading, tie, policy) — the scenario because
@@ -87,7 +90,6 @@ from hapjax.studies.sweep.spec import (  # noqa: F401
     DESIGN_ORDER,
     EXPLORE_COLUMNS,
     EXPLORE_FIELDS,
-    KEY_RULE,
     MAX_SEED,
     OUTPUTS,
     SETTING_ORDER,

@@ -21,13 +21,13 @@ import os
 from pathlib import Path
 
 from hapjax.errors import HapjaxError
+from hapjax.model.settings import PARAMS, param_for
 
 DESIGN_FILE = "design.csv"
 
 
 def _check_names(names, study: str, where: str) -> list[str]:
-    from hapjax.studies.sweep.spec import param_for
-
+    """The design's column names, each a parameter of `study`, none twice."""
     names = [str(n).strip() for n in names]
     if not names or any(not n for n in names):
         raise HapjaxError(f"{where}: the header must name one parameter per column "
@@ -46,8 +46,6 @@ def _check_names(names, study: str, where: str) -> list[str]:
 
 def _parse_rows(names: list[str], rows, where: str, first_line: int) -> list[tuple]:
     """Parse every value of every row with its parameter's `Param.parse`."""
-    from hapjax.model.params import PARAMS
-
     params = [PARAMS[n] for n in names]
     out = []
     for i, row in enumerate(rows):

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from hapjax.engine.devices import device_count, padded
+from hapjax.engine.streams import KEY_RULE
 from hapjax.errors import HapjaxError
 from hapjax.studies.sweep.design import design_sha256
 from hapjax.studies.sweep.spec import (
@@ -16,7 +17,6 @@ from hapjax.studies.sweep.spec import (
     DEFAULT_CHUNKS,
     DESIGN_ORDER,
     EXPLORE_FIELDS,
-    KEY_RULE,
     SETTING_ORDER,
     SWEEP_FORMAT,
     SweepSpec,
@@ -181,7 +181,8 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
         "fixed": fixed,
         "settings": len(settings),
         "setting_order": SETTING_ORDER,
-        "keys": KEY_RULE[spec.study],
+        "streams": spec.streams,
+        "keys": KEY_RULE[spec.study, spec.streams],
         "outputs": list(spec.outputs),
         "inputs_sha256": {"materials": hashlib.sha256(table.to_csv().encode()).hexdigest(),
                           **{f"scenario {k}": v for k, v in files.items()}},

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hapjax.engine.devices import batch_mesh, replicate, shard_batch
+from hapjax.engine.streams import stream_index
 from hapjax.model.params import ExploreParams
 from hapjax.studies.sweep.outputs import write_outputs
 from hapjax.studies.sweep.plan import Plan, plan_sweep
@@ -74,14 +75,14 @@ class Executor:
         import jax.numpy as jnp
 
         from hapjax.engine import kernels as explore
-        from hapjax.model.params import ExploreConfig
+        from hapjax.model.config import ExploreConfig
         from hapjax.studies.simulate import check_finite_maps
 
         p = self.plan
         g, n, sid, _, t = self.items(i)
         sc, reading, tie, policy = p.groups[g].key
         params = ExploreParams(**{f: jnp.asarray(p.values[f][sid]) for f in EXPLORE_FIELDS})
-        keys = _keys2(p.spec.seed, sid, t)
+        keys = _keys2(p.spec.seed, stream_index(p.spec.streams, sid), t)
         params, keys = shard_batch((params, keys), self.mesh)
         config = ExploreConfig(reading, tie=tie, horizon=p.horizon, policy=policy)
         res = explore.run_batch(self.table, self.scenarios[sc], params, keys, config=config, mesh=self.mesh)
@@ -100,7 +101,7 @@ class Executor:
         _, n, sid, m, t = self.items(i)
         noise = jnp.asarray(p.values["noise"][sid])
         mats = jnp.asarray(m, jnp.int32)
-        keys = _keys3(p.spec.seed, sid, m, t)
+        keys = _keys3(p.spec.seed, stream_index(p.spec.streams, sid), m, t)
         mats, noise, keys = shard_batch((mats, noise, keys), self.mesh)
         dec = classify.classify_batch(self.table, mats, noise, keys, p.n_samples)
         return {"decided": np.asarray(dec, np.int32)[:n]}
@@ -152,7 +153,8 @@ def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
             plot_sweep(plan, rows, out)
         runner.write_provenance(out, runner.provenance(
             store.hash, plan.spec.seed, time.time() - t0,
-            {"chunk": plan.chunk, "chunk_shape": plan.pad, "chunks": len(plan.chunks),
+            {"streams": plan.spec.streams, "keys": plan.config["keys"],
+             "chunk": plan.chunk, "chunk_shape": plan.pad, "chunks": len(plan.chunks),
              "groups": len(plan.groups), "processes": store.process_count,
              "chunks_per_process": store.chunks_per_process()}))
     runner.barrier(f"hapjax-written-{store.hash[:12]}", store.process_count)

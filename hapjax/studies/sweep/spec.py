@@ -9,12 +9,23 @@ from typing import Iterable
 
 import numpy as np
 
+from hapjax.engine.streams import STREAMS
 from hapjax.errors import HapjaxError
-from hapjax.model.params import PARAMS, ExploreParams, Param
+from hapjax.model.params import ExploreParams
+from hapjax.model.settings import (  # noqa: F401  (re-exported: the sweep package's API)
+    PARAMS,
+    PLUGINS,
+    STUDIES,
+    STUDY_DEFAULTS,
+    Param,
+    check_study,
+    default_value,
+    param_for,
+    study_params,
+)
+from hapjax.studies.sweep.design import parse_design, product_axes
 
-STUDIES = ("explore", "confusion")
 OUTPUTS = ("results", "trials", "plot")
-STUDY_DEFAULTS = {"confusion": {"noise": 0.5}}
 #: Items per chunk by study: an exploration trial holds O(voxels × materials) state, a
 #: confusion trial a few numbers (hapjax.studies.confusion measured 2^15…2^17 as the sweet spot).
 DEFAULT_CHUNKS = {"explore": 512, "confusion": 1 << 16}
@@ -28,38 +39,9 @@ Z95 = 1.959963984540054
 SETTING_ORDER = ("scenario (explore only), then the swept names in the order given; "
                  "the last name varies fastest (itertools.product)")
 DESIGN_ORDER = "scenario (explore only), then the design's rows in the order given"
-KEY_RULE = {"explore": "fold_in(fold_in(key(seed), setting), trial)",
-            "confusion": "fold_in(fold_in(fold_in(key(seed), setting), material), trial)"}
 
 
 # ============================================================================ parsing
-
-def study_params(study: str) -> list[str]:
-    """Names `study` accepts, in registry order."""
-    return [n for n, p in PARAMS.items() if study in p.studies]
-
-
-def default_value(name: str, study: str):
-    return STUDY_DEFAULTS.get(study, {}).get(name, PARAMS[name].default)
-
-
-def check_study(study) -> str:
-    if study not in STUDIES:
-        raise HapjaxError(f"study={study!r} is not a study (allowed: {', '.join(STUDIES)})")
-    return study
-
-
-def param_for(name, study: str) -> Param:
-    """The registry entry of `name`, checked to apply to `study`."""
-    if name not in PARAMS:
-        raise HapjaxError(f"unknown parameter {name!r} (allowed: {', '.join(PARAMS)}; "
-                          "see `hapjax sweep --list-params`)")
-    p = PARAMS[name]
-    if study not in p.studies:
-        raise HapjaxError(f"parameter {name!r} does not apply to the {study} study "
-                          f"(allowed for {study}: {', '.join(study_params(study))})")
-    return p
-
 
 def _tidy(v: float) -> float:
     """Round a computed float to 12 significant digits (0.30000000000000004 -> 0.3)."""
@@ -80,7 +62,7 @@ def parse_values(name: str, raw, study: str) -> tuple:
         items = list(raw)
         if any(isinstance(x, (list, tuple, dict)) for x in items):
             raise HapjaxError(f"{name}={raw!r}: values must be scalars (allowed: {p.allowed()})")
-    elif isinstance(raw, str) and ":" in raw and p.kind == "reading":
+    elif isinstance(raw, str) and ":" in raw and p.kind in PLUGINS:
         items = [x for x in raw.split(",")]          # FILE.py:NAME holds a colon, not a range
     elif isinstance(raw, str) and ":" in raw:
         if p.kind == "choice":
@@ -161,6 +143,8 @@ class SweepSpec:
       design: None for the product of `axes`, else (names, rows): an explicit list of settings
         (rows of parsed values, one per name) that is not a Cartesian product (`make_spec`
         stores a design that is one as its product, so both describe their runs alike).
+      streams: 'common' (every setting's trial t draws the same random numbers) or
+        'independent' (each setting its own), `hapjax.engine.rng.STREAMS`.
     """
 
     study: str
@@ -172,6 +156,7 @@ class SweepSpec:
     outputs: tuple = OUTPUTS
     horizon: int | None = None
     design: tuple | None = None
+    streams: str = "common"
 
     @property
     def names(self) -> list[str]:
@@ -186,7 +171,8 @@ class SweepSpec:
 
 
 def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=None,
-              materials=None, seed=0, outputs=None, horizon=None, design=None) -> SweepSpec:
+              materials=None, seed=0, outputs=None, horizon=None, design=None,
+              streams="common") -> SweepSpec:
     """Validate every field of a sweep and build its spec.
 
     Args:
@@ -195,12 +181,14 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
       design: instead of `sets`, an explicit list of settings: a CSV file (a header of names,
         one row per setting), a mapping name -> column of values, or (names, rows)
         (`hapjax.studies.sweep.design.parse_design`).
+      streams: 'common' (default: trial t of every setting draws the same random numbers) or
+        'independent' (each setting folds in its own index).
     """
-    from hapjax.studies.sweep.design import parse_design, product_axes
-
     study = check_study(study)
     trials = check_int("trials", trials, 1)
     seed = check_int("seed", seed, 0, MAX_SEED)
+    if streams not in STREAMS:
+        raise HapjaxError(f"streams={streams!r} is not allowed (allowed: {', '.join(STREAMS)})")
     axes, seen = [], set()
     sets = list(sets)
     if design is not None and sets:
@@ -244,7 +232,7 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     return SweepSpec(study=study, trials=trials, axes=tuple(axes), scenarios=tuple(scenarios),
                      materials=None if materials is None else str(materials), seed=seed,
                      outputs=tuple(o for o in OUTPUTS if o in outputs or o == "results"),
-                     horizon=horizon, design=design)
+                     horizon=horizon, design=design, streams=streams)
 
 
 

@@ -1,0 +1,93 @@
+"""Common random numbers: a setting's trials depend on the seed, the trial index and the setting's
+own parameters only — not on where the setting sits in a sweep, nor on what else is swept.
+`streams: independent` keeps one stream per setting; provenance records the rule."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from hapjax.engine.streams import KEY_RULE, STREAMS, stream_index
+from hapjax.errors import HapjaxError
+from hapjax.io.cli import main
+from hapjax.model.materials import default_table
+from hapjax.studies.confusion import confusion_counts
+from hapjax.studies.simulate import simulate
+from hapjax.studies.sweep import make_spec, run_sweep
+
+COLS = ("trial", "l", "gamma", "gamma_per_l", "covered")
+
+
+def _trials(folder, setting):
+    rows = list(csv.DictReader(open(folder / "trials" / f"setting_{setting:04d}.csv")))
+    return [tuple(r[c] for c in COLS) for r in rows]
+
+
+def _sweep(tmp_path, name, sets, streams="common", study="explore", trials=3):
+    spec = make_spec(study, trials, sets, scenarios=["I"] if study == "explore" else None,
+                     outputs=["results", "trials"], streams=streams)
+    return run_sweep(spec, tmp_path / name, quiet=True, n_devices=1)
+
+
+def test_stream_index():
+    assert STREAMS == ("common", "independent")
+    assert stream_index("common", np.arange(4)).tolist() == [0, 0, 0, 0]
+    assert stream_index("independent", np.arange(4)).tolist() == [0, 1, 2, 3]
+    with pytest.raises(HapjaxError, match="streams"):
+        stream_index("shared", 1)
+    with pytest.raises(HapjaxError, match="streams"):
+        make_spec("explore", 2, streams="shared")
+
+
+def test_a_setting_gives_the_same_trials_wherever_it_sits(tmp_path):
+    alone = _sweep(tmp_path, "alone", [("noise", "0.5"), ("max_touches", "12")])
+    second = _sweep(tmp_path, "second", [("noise", "0,0.5"), ("max_touches", "12")])
+    assert _trials(alone, 0) == _trials(second, 1)
+    assert _trials(second, 0) != _trials(second, 1)          # the parameters still matter
+    prov = json.loads((alone / "provenance.json").read_text())
+    assert KEY_RULE["explore", "common"] in json.dumps(prov)
+    # and it is the trials `simulate` gives with the same parameters and seed
+    run = simulate("I", 3, noise=0.5, max_touches=12, n_devices=1)
+    assert [int(x[1]) for x in _trials(alone, 0)] == run.l.tolist()
+
+
+def test_a_parameter_the_reading_ignores_leaves_the_trials_alone(tmp_path):
+    out = _sweep(tmp_path, "u", [("u_sigma", "0.5,1,2"), ("max_touches", "12")])
+    assert _trials(out, 0) == _trials(out, 1) == _trials(out, 2)
+
+
+def test_independent_streams_fold_in_the_setting(tmp_path):
+    out = _sweep(tmp_path, "ind", [("u_sigma", "0.5,1"), ("max_touches", "12")], streams="independent")
+    assert _trials(out, 0) != _trials(out, 1)
+    prov = json.loads((out / "provenance.json").read_text())
+    assert KEY_RULE["explore", "independent"] in json.dumps(prov)
+
+
+def test_confusion_levels_share_their_trials():
+    table = default_table()
+    one = confusion_counts(table, 60, samples=(1,), noises=(0.5,))
+    two = confusion_counts(table, 60, samples=(1,), noises=(0.25, 0.5))
+    assert np.array_equal(one[0], two[1])
+    ind = confusion_counts(table, 60, samples=(1,), noises=(0.25, 0.5), streams="independent")
+    assert np.array_equal(ind[0], two[0]) and not np.array_equal(ind[1], one[0])
+
+
+def test_confusion_sweep_setting_is_independent_of_its_position(tmp_path):
+    a = _sweep(tmp_path, "ca", [("noise", "0.5")], study="confusion", trials=40)
+    b = _sweep(tmp_path, "cb", [("noise", "0.25,0.5")], study="confusion", trials=40)
+    ra = list(csv.DictReader(open(a / "results.csv")))
+    rb = list(csv.DictReader(open(b / "results.csv")))
+    assert ra[0]["rate"] == rb[1]["rate"]
+
+
+def test_cli_streams_flag(tmp_path, capsys):
+    rc = main(["sweep", "--study", "explore", "--trials", "2", "--set", "max_touches=5", "--streams",
+               "independent", "--quiet", "--out", str(tmp_path / "s")])
+    assert rc == 0, capsys.readouterr().err
+    assert "streams: independent" in (tmp_path / "s" / "config.yaml").read_text()
+    assert json.loads((tmp_path / "s" / "provenance.json").read_text())["streams"] == "independent"
+    assert main(["sweep", "--study", "explore", "--trials", "2", "--streams", "nope",
+                 "--out", str(tmp_path / "t")]) == 2
