@@ -52,10 +52,14 @@ def test_wilson_interval_and_tv():
 
 
 def test_counts_follow_the_key_convention():
-    """confusion_counts == counts of classify_batch on fold_in(fold_in(fold_in(key(seed), s), m), t)."""
+    """confusion_counts == counts of classify_batch on fold_in(fold_in(fold_in(key(seed), r), m), t),
+    r = the level's position under independent streams (0 for every level under common ones: the
+    first level's counts are the same either way)."""
     t = default_table()
     trials, seed, noises = 37, 5, (0.5, 0.0)
-    counts = cf.confusion_counts(t, trials, samples=(1, 5), noises=noises, seed=seed)
+    counts = cf.confusion_counts(t, trials, samples=(1, 5), noises=noises, seed=seed, streams="independent")
+    common = cf.confusion_counts(t, trials, samples=(1, 5), noises=noises[::-1], seed=seed)
+    assert np.array_equal(counts[0], common[1])
     n = 10 * trials
     m = np.repeat(np.arange(10), trials)
     tt = np.tile(np.arange(trials), 10)

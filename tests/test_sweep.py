@@ -248,7 +248,7 @@ def test_results_identical_for_any_chunk(tmp_path):
     assert all(int(r["l"]) <= 7 for r in trial)
     assert not (a / "line.png").exists() and (a / "heatmap.png").exists()  # noise × max_touches
     cfg = (a / "config.yaml").read_text()
-    assert "fold_in(fold_in(key(seed), setting), trial)" in cfg
+    assert "fold_in(fold_in(key(seed), 0), trial)" in cfg and "streams: common" in cfg
     prov = json.loads((a / "provenance.json").read_text())
     assert {"seed", "hapjax", "jax", "git_commit", "wall_time_s"} <= set(prov)
 
@@ -379,9 +379,10 @@ def test_confusion_sweep(tmp_path):
     trials = list(csv.reader(open(a / "trials" / "setting_0003.csv")))
     assert trials[0] == ["material", "trial", "decided_1", "decided_2", "decided_3"]
     assert len(trials) == 61
-    # the documented key and the compiled sample count: setting 3 (λ=0.5, 3 samples), material 8
+    # the documented key (common streams: stream 0 for every setting) and the compiled sample
+    # count: setting 3 (λ=0.5, 3 samples), material 8
     f = jax.random.fold_in
-    keys = jnp.stack([f(f(f(jax.random.key(0), 3), 7), t) for t in range(6)])
+    keys = jnp.stack([f(f(f(jax.random.key(0), 0), 7), t) for t in range(6)])
     dec = classify.classify_batch(spec_table(), jnp.full(6, 7, jnp.int32),
                                    jnp.full(6, 0.5, jnp.float32), keys, 3)
     mine = [r for r in trials[1:] if r[0] == "8"]
