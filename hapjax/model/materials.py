@@ -62,32 +62,39 @@ class MaterialTable:
             w.writerow([name] + [str(arr[k][i]) for k in NUMERIC])  # shortest float32 repr
         return buf.getvalue()
 
-    def index(self, name: str) -> int:
-        """0-based index of a material given as its name or as 'M<k>' (1-based)."""
+    def index(self, name, what: str = "task material") -> int:
+        """0-based index of a material given as its name, as 'M<k>' or as the number k (1-based).
+
+        Material numbers are 1-based wherever a user writes them (M1 … MN, `.npy` maps, tasks);
+        the index returned is 0-based, as in `Scenario.materials` and `Scenario.task`.
+        """
+        if isinstance(name, bool) or not isinstance(name, (str, int, np.integer)):
+            raise HapjaxError(f"{what} {name!r} must be a name, M<k> or a number 1..{self.n}")
         key = str(name).strip()
-        if key.upper().startswith("M") and key[1:].isdigit():
-            k = int(key[1:])
-            if 1 <= k <= self.n:
-                return k - 1
+        m = _MNAME.match(key)
+        if m and 1 <= int(m.group(1)) <= self.n:
+            return int(m.group(1)) - 1
         lowered = [n.lower() for n in self.names]
         if key.lower() in lowered:
             return lowered.index(key.lower())
         raise HapjaxError(
-            f"task material {name!r} is not in the material table "
-            f"(allowed: M1..M{self.n} or one of {', '.join(self.names)})"
+            f"{what} {name!r} is not in the material table "
+            f"(allowed: M1..M{self.n}, 1..{self.n} or one of {', '.join(self.names)})"
         )
 
 
 #: The fewest materials a table may have: a discontinuity and a task need two.
 MIN_MATERIALS = 2
-_MNAME = re.compile(r"^[Mm](\d+)$")
+#: M<k> or k: the 1-based material number k, in a task or a shape file.
+_MNAME = re.compile(r"^[Mm]?(\d+)$")
 
 
 def make_table(rows: list[dict], expected_n: int | None = None, source: str = "table") -> MaterialTable:
     """Validate rows (dicts with the five columns) and build a table of N >= 2 materials.
 
     Names must be distinct (ignoring case: tasks name materials case-insensitively) and a name
-    of the form M<k> (k in 1..N) must be the material's own number (M<k> in a task means material k).
+    of the form M<k> or k (k in 1..N) must be the material's own number (M<k> and k in a task
+    mean material k).
     `expected_n` asks for exactly that many (None: any N >= 2).
 
     Raises:

@@ -12,11 +12,42 @@ from pathlib import Path
 from hapjax.errors import HapjaxError
 
 
+def add_scenario_args(p, several: bool = False) -> None:
+    """--scenario, --start, --task: one scenario (explore) or several (sweep), read by `scenario_args`."""
+    what = "I, II, III, a YAML shape file, or an integer .npy map of material numbers 1..N (M1 is 1)"
+    if several:
+        p.add_argument("--scenario", metavar="I|II|III|FILE", action="append",
+                       help=f"scenario(s) for explore (default I): {what}; repeat or comma-separate "
+                            "for several")
+    else:
+        p.add_argument("--scenario", required=True, metavar="I|II|III|FILE", help=what)
+    every = " of every --scenario (scenarios with their own: a study file)" if several else ""
+    p.add_argument("--start", metavar="X,Y,Z",
+                   help=f"start voxel{every}, 0-based coordinates (required for .npy maps; "
+                        "overrides a YAML file's or built-in's)")
+    p.add_argument("--task", metavar="A,B",
+                   help=f"the two task materials{every}: names, M<k> or numbers k (1-based, as in "
+                        ".npy maps), e.g. M8,M10 or silicone,wood (required for .npy maps; "
+                        "overrides a YAML file's or built-in's)")
+
+
+def scenario_args(args) -> list:
+    """--scenario (one, or several comma-separated or repeated) with --start and --task, as
+    scenario entries (`hapjax.model.scenarios.scenario_entry`); None when no --scenario."""
+    from hapjax.model.scenarios import scenario_entry
+
+    raw = args.scenario
+    if raw is None:
+        if args.start is not None or args.task is not None:
+            raise HapjaxError("--start and --task need --scenario (the scenario they belong to)")
+        return None
+    names = [x.strip() for a in raw for x in a.split(",")] if isinstance(raw, list) else [raw]
+    return [scenario_entry(n, start=args.start, task=args.task) for n in names]
+
+
 def register(sub):
     p = sub.add_parser("explore", help="run exploration trials of a scenario (Table II, Fig. 7)")
-    p.add_argument("--scenario", required=True, help="I, II, III, a YAML shape file or an integer .npy map")
-    p.add_argument("--start", help="start voxel x,y,z (required for .npy, overrides YAML)")
-    p.add_argument("--task", help="task materials a,b, e.g. M8,M10 (required for .npy)")
+    add_scenario_args(p)
     p.add_argument("--trials", type=int, default=10)
     p.add_argument("--reading", metavar="NAME", help="reading of unvisited voxels: nearest (default), prior, "
                    "nearest-face, nearest-decay, nearest-all, decay-omega, or FILE.py:NAME")
@@ -47,7 +78,7 @@ def run(args):
     from hapjax.io.plots.explore import figure_scenarios, plot_path
     from hapjax.model.materials import load_table
     from hapjax.model.params import PARAMS
-    from hapjax.model.scenarios import load_scenario
+    from hapjax.model.scenarios import load_entry
     from hapjax.studies.simulate import simulate, table2_rows
 
     if args.trials < 1:
@@ -58,7 +89,7 @@ def run(args):
 
     params = ExploreParams() if args.u_sigma is None else ExploreParams(u_sigma=PARAMS["u_sigma"].parse(args.u_sigma))
     table = load_table(args.materials)
-    sc = load_scenario(args.scenario, table, start=args.start, task=args.task)
+    sc = load_entry(scenario_args(args)[0], table)
     from hapjax.engine.runner import check_out_folder
 
     out = check_out_folder(args.out)

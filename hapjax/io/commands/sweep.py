@@ -9,6 +9,8 @@ EPILOG = """examples:
   hapjax sweep --study explore --trials 10 --set beta=4.5,9,18 --set fill=nearest,prior --out runs/b
   hapjax sweep --study confusion --trials 400 --set noise=0,0.25,0.5,1 --set samples=1,5 --out runs/c
   hapjax sweep --study explore --scenario I,II --trials 20 --design points.csv --out runs/d
+  hapjax sweep --study explore --scenario my_map.npy --start 3,5,0 --task M8,M10 --trials 20 \
+               --set noise=0,0.5 --out runs/mine        # your own map: material numbers 1..N
   hapjax sweep --list-params
 
 Rerun the same command after an interruption to resume; a different command into the same
@@ -36,8 +38,9 @@ def register(sub):
                        description=__doc__.splitlines()[0][len("`hapjax sweep`: "):],
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--study", metavar="{explore,confusion}", help="which study to sweep")
-    p.add_argument("--scenario", metavar="I|II|III|FILE", action="append",
-                   help="scenario(s) for explore (default I); repeat or comma-separate for several")
+    from hapjax.io.commands.explore import add_scenario_args
+
+    add_scenario_args(p, several=True)
     p.add_argument("--materials", metavar="FILE", help="material table (default: the shipped table)")
     p.add_argument("--trials", metavar="N", help="trials per setting (confusion: per material)")
     p.add_argument("--set", metavar="NAME=VALUES", action="append", default=[], dest="sets",
@@ -73,9 +76,9 @@ def run(args):
         if getattr(args, opt) is None:
             raise HapjaxError(f"--{opt} is required (see `hapjax sweep --help`)")
     procs = check_args(args.coordinator, args.num_processes, args.process_id)
-    scen = None
-    if args.scenario:
-        scen = [s.strip() for a in args.scenario for s in a.split(",")]
+    from hapjax.io.commands.explore import scenario_args
+
+    scen = scenario_args(args)
     spec = make_spec(args.study, args.trials, [parse_set(s) for s in args.sets], scenarios=scen,
                      materials=args.materials, seed=args.seed, design=args.design)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],

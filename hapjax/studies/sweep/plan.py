@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -72,12 +71,6 @@ class Plan:
         return hi - lo
 
 
-def _sha256_file(path) -> str:
-    import hashlib
-
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
 def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: int | None = None) -> Plan:
     """Load the inputs, lay out settings, groups and chunks, and resolve the config (no writes).
 
@@ -92,18 +85,12 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
 
     chunk = check_int("chunk", DEFAULT_CHUNKS[spec.study] if chunk is None else chunk, 1)
     table = load_table(spec.materials)
-    scenarios, names, files = [], [], {}
+    scenarios, names, files, given = [], [], {}, {}
     if spec.study == "explore":
-        from hapjax.model.scenarios import BUILTIN, load_scenario
+        from hapjax.model.scenarios import load_entries
 
-        for sc in spec.scenarios:
-            scenarios.append(load_scenario(sc, table))
-            names.append(sc if sc in BUILTIN else scenarios[-1].name)
-            if sc not in BUILTIN:
-                files[sc] = _sha256_file(sc)
-        if len(set(names)) != len(names):
-            raise HapjaxError(f"scenarios={list(spec.scenarios)!r}: two scenarios share the name "
-                              f"{[n for n in names if names.count(n) > 1][0]!r}")
+        # files' hashes and given starts/tasks go into the config: resume sees a changed map
+        scenarios, names, files, given = load_entries(spec.scenarios, table)
 
     # settings: scenario-major, then the spec's rows (its product, or its design, in order)
     axes = list(spec.axes)
@@ -184,8 +171,10 @@ def plan_sweep(spec: SweepSpec, chunk: int | None = DEFAULT_CHUNK, n_devices: in
         "keys": KEY_RULE[spec.study],
         "outputs": list(spec.outputs),
         "inputs_sha256": {"materials": hashlib.sha256(table.to_csv().encode()).hexdigest(),
-                          **{f"scenario {k}": v for k, v in files.items()}},
+                          **files},
     }
+    if given:
+        config["scenarios_given"] = given
     if spec.design is not None:
         del config["sweep"]
         config["design"] = {"columns": list(swept), "rows": len(rows),

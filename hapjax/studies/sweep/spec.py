@@ -153,7 +153,8 @@ class SweepSpec:
       study: 'explore' or 'confusion'.
       trials: trials per setting (confusion: per true material).
       axes: ((name, values), ...) in product order.
-      scenarios: scenario specs (built-in name or file), explore only.
+      scenarios: explore only: each a built-in name or file path (str), or a `ScenarioEntry`
+        (a file or `Scenario` object with its start, task or name given beside it).
       materials: material table file or None for the shipped table.
       seed: base seed of every key.
       outputs: which of 'results', 'trials', 'plot' to write (results always).
@@ -191,7 +192,10 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
 
     Args:
       sets: (name, raw values) pairs, e.g. from `--set NAME=...` or a YAML mapping.
-      scenarios: list of scenario specs (explore; default ['I']); must be None for confusion.
+      scenarios: the scenarios (explore; default ['I']; must be None for confusion): each a
+        built-in name or a file path (YAML shape file, `.npy` map of 1-based material numbers), a
+        mapping {scenario, start, task, name} (a study file's entry; a `.npy` map needs start
+        and task), a `Scenario` object, or a `ScenarioEntry` (`hapjax.model.scenarios`).
       design: instead of `sets`, an explicit list of settings: a CSV file (a header of names,
         one row per setting), a mapping name -> column of values, or (names, rows)
         (`hapjax.studies.sweep.design.parse_design`).
@@ -218,20 +222,7 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
             axes, design = product, None
         else:
             design = (tuple(names), tuple(rows))
-    if study == "confusion":
-        if scenarios:
-            raise HapjaxError(f"scenario={list(scenarios)!r}: the confusion study takes no scenario "
-                              "(allowed only with study explore)")
-        scenarios = ()
-    else:
-        if scenarios is None:
-            scenarios = ["I"]
-        if isinstance(scenarios, str):
-            scenarios = [s.strip() for s in scenarios.split(",")]
-        if not scenarios or any(not isinstance(s, str) or not s for s in scenarios):
-            raise HapjaxError(f"scenarios={scenarios!r} must be a list of I, II, III or scenario files")
-        if len(set(scenarios)) != len(scenarios):
-            raise HapjaxError(f"scenarios={list(scenarios)!r}: a scenario is given twice")
+    scenarios = _scenario_entries(study, scenarios)
     if materials is not None and not isinstance(materials, (str, os.PathLike)):
         raise HapjaxError(f"materials={materials!r} must be a file path")
     outputs = tuple(OUTPUTS if outputs is None else outputs)
@@ -246,6 +237,31 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
                      outputs=tuple(o for o in OUTPUTS if o in outputs or o == "results"),
                      horizon=horizon, design=design)
 
+
+
+def _scenario_entries(study: str, scenarios) -> tuple:
+    """A sweep's scenarios as `scenario_entry` values (str or ScenarioEntry), none for confusion."""
+    from hapjax.model.scenarios import Scenario, describe_entry, scenario_entry
+
+    if isinstance(scenarios, (str, os.PathLike, Scenario, dict)):
+        scenarios = [scenarios]
+    if study == "confusion":
+        if scenarios:
+            raise HapjaxError(f"scenario={', '.join(describe_entry(s) for s in scenarios)}: the "
+                              "confusion study takes no scenario (allowed only with study explore)")
+        return ()
+    if scenarios is None:
+        scenarios = ["I"]
+    if len(scenarios) == 1 and isinstance(scenarios[0], str) and "," in scenarios[0]:
+        scenarios = [x.strip() for x in scenarios[0].split(",")]
+    if not isinstance(scenarios, (list, tuple)) or not scenarios:
+        raise HapjaxError(f"scenarios={describe_entry(scenarios)} must be a non-empty list of I, II, III, "
+                          "scenario files, study entries or Scenario objects")
+    entries = tuple(scenario_entry(x) for x in scenarios)
+    dup = [e for i, e in enumerate(entries) if e in entries[:i]]
+    if dup:
+        raise HapjaxError(f"scenarios: {describe_entry(dup[0])} is given twice")
+    return entries
 
 
 def list_params() -> str:
