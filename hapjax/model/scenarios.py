@@ -103,7 +103,7 @@ def task_indices(task, table: MaterialTable | None = None, *, ints: str = "1-bas
             n = table.n if table is not None else (n_materials or len(default_table().names))
             k = int(t) + (1 if ints == "0-based" else 0)
             if not 1 <= k <= n:
-                allowed = f"0..{n - 1} (0-based indices)" if ints == "0-based" else f"1..{n}"
+                allowed = f"0-based indices 0..{n - 1}" if ints == "0-based" else f"1..{n}"
                 raise HapjaxError(f"{what} material {int(t)} is out of range (allowed: {allowed}, "
                                   f"M1..M{n} or a name)")
             out.append(k - 1)
@@ -442,7 +442,9 @@ class ScenarioEntry:
 
     @functools.cached_property
     def identity(self) -> tuple:
-        src = ("object", scenario_sha256(self.source)) if isinstance(self.source, Scenario) else self.source
+        src = self.source
+        if isinstance(src, Scenario):
+            src = ("object", src.name, scenario_sha256(src))
         return (src, self.start, self.task, self.name)
 
     def __eq__(self, other):
