@@ -18,6 +18,11 @@ A study file (see `studies/noise.yaml`)::
         settings: {noise: "0:1:5", fill: [nearest, prior]}
         outputs: [results, trials, plot]
 
+A scenario in `scenarios:` is a built-in name, a YAML shape file, or an entry with what goes
+with it: `{scenario: my_map.npy, start: [3, 5, 0], task: [M8, M10], name: mine}` (an `.npy` map
+of material numbers 1..N needs start and task; `name` is optional). Paths are relative to the
+working directory. Each sub-study's config records the maps' hashes and given starts and tasks.
+
 A sub-study may give `design: FILE.csv` (explicit settings, `hapjax.studies.sweep.design`)
 instead of `settings`, or be a global sensitivity study (`method: sobol` or `morris`, with
 `parameters`, `base_samples`, `metrics`, … — `hapjax.studies.sensitivity`, `studies/global.yaml`):
