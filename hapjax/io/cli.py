@@ -97,8 +97,8 @@ def main(argv=None) -> int:
     enable_compilation_cache()
     try:
         rc = args.func(args)
-    except HapjaxError as e:
-        sys.stderr.write(f"hapjax: error: {e}\n")
+    except HapjaxError as e:   # one line, whatever a quoted file or library message held
+        sys.stderr.write(f"hapjax: error: {' '.join(str(e).split())}\n")
         return 2
     except OSError as e:   # the environment (a full disk, a vanished folder): one line, not a traceback
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""

@@ -243,7 +243,9 @@ def _scenario_entries(study: str, scenarios) -> tuple:
     """A sweep's scenarios as `scenario_entry` values (str or ScenarioEntry), none for confusion."""
     from hapjax.model.scenarios import Scenario, describe_entry, scenario_entry
 
-    if isinstance(scenarios, (str, os.PathLike, Scenario, dict)):
+    if isinstance(scenarios, str):
+        scenarios = [x.strip() for x in scenarios.split(",")] if scenarios.strip() else []  # 'I,II' 
+    elif isinstance(scenarios, (os.PathLike, Scenario, dict)):
         scenarios = [scenarios]
     if study == "confusion":
         if scenarios:
@@ -252,8 +254,6 @@ def _scenario_entries(study: str, scenarios) -> tuple:
         return ()
     if scenarios is None:
         scenarios = ["I"]
-    if len(scenarios) == 1 and isinstance(scenarios[0], str) and "," in scenarios[0]:
-        scenarios = [x.strip() for x in scenarios[0].split(",")]
     if not isinstance(scenarios, (list, tuple)) or not scenarios:
         raise HapjaxError(f"scenarios={describe_entry(scenarios)} must be a non-empty list of I, II, III, "
                           "scenario files, study entries or Scenario objects")
