@@ -30,7 +30,7 @@ import numpy as np
 from scipy import ndimage
 
 from hapjax.errors import HapjaxError
-from hapjax.model.materials import MaterialTable, default_table
+from hapjax.model.materials import MATERIAL_NAMES, MaterialTable, default_table
 
 BUILTIN = ("I", "II", "III")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -97,30 +97,28 @@ def task_indices(task, table: MaterialTable | None = None, *, ints: str = "1-bas
       HapjaxError: not two materials, unknown, out of range, or the same one twice.
     """
     items = pair(task, what)
+    n = table.n if table is not None else (n_materials or len(MATERIAL_NAMES))
     out = []
     for t in items:
-        if isinstance(t, (int, np.integer)) and not isinstance(t, (bool, np.bool_)):
-            n = table.n if table is not None else (n_materials or len(default_table().names))
+        if isinstance(t, (int, np.integer)):
             k = int(t) + (1 if ints == "0-based" else 0)
             if not 1 <= k <= n:
                 allowed = f"0-based indices 0..{n - 1}" if ints == "0-based" else f"1..{n}"
                 raise HapjaxError(f"{what} material {int(t)} is out of range (allowed: {allowed}, "
                                   f"M1..M{n} or a name)")
             out.append(k - 1)
-        elif table is None and _NUMBER.match(str(t).strip()):
-            n = n_materials or len(default_table().names)
-            k = int(_NUMBER.match(str(t).strip()).group(1))
+        elif table is not None:
+            out.append(table.index(t, what=f"{what} material"))
+        elif _NUMBER.match(t.strip()):
+            k = int(_NUMBER.match(t.strip()).group(1))
             if not 1 <= k <= n:
                 raise HapjaxError(f"{what} material {t!r} is out of range (allowed: M1..M{n}, 1..{n})")
             out.append(k - 1)
+        elif n != len(MATERIAL_NAMES):
+            raise HapjaxError(f"{what} material {t!r}: pass table= to name the materials of a "
+                              f"{n}-material map")
         else:
-            tab = table
-            if tab is None:
-                tab = default_table()
-                if n_materials is not None and n_materials != tab.n:
-                    raise HapjaxError(f"{what} material {t!r}: pass table= to name the materials "
-                                      f"of a {n_materials}-material map")
-            out.append(tab.index(t, what=f"{what} material"))
+            out.append(default_table().index(t, what=f"{what} material"))
     a, b = out
     if a == b:
         raise HapjaxError(f"{what} materials must differ, got M{a + 1},M{b + 1}")
@@ -174,12 +172,12 @@ def make_scenario(materials: np.ndarray, start, task, name: str = "custom",
     """
     if table is not None and n_materials is not None and n_materials != table.n:
         raise HapjaxError(f"scenario {name}: n_materials={n_materials} but the table has {table.n}")
-    n = table.n if table is not None else (n_materials or len(default_table().names))
+    n = table.n if table is not None else (n_materials or len(MATERIAL_NAMES))
     try:
         m = np.asarray(materials)
-    except Exception:   # noqa: BLE001 - any array-like failure is the user's input
+    except (TypeError, ValueError):
         raise HapjaxError(f"scenario {name}: the material map is not an array") from None
-    if m.dtype == object or not (np.issubdtype(m.dtype, np.integer)):
+    if not np.issubdtype(m.dtype, np.integer):
         raise HapjaxError(f"scenario {name}: material map dtype {m.dtype} is not an integer type "
                           f"(0-based material indices 0..{n - 1})")
     if m.ndim == 2:
@@ -290,9 +288,10 @@ def load_scenario(spec, table: MaterialTable | None = None, start=None, task=Non
     sc = None
     if isinstance(spec, Scenario):
         sc = spec
-        if int(np.max(np.asarray(sc.materials))) >= table.n:
-            raise HapjaxError(f"scenario {sc.name!r}: material M{int(np.max(np.asarray(sc.materials))) + 1} "
-                              f"is not in the {table.n}-material table")
+        top = int(np.max(np.asarray(sc.materials)))
+        if top >= table.n:
+            raise HapjaxError(f"scenario {sc.name!r}: material M{top + 1} is not in the "
+                              f"{table.n}-material table")
         if start is not None or task is not None:
             sc = make_scenario(np.asarray(sc.materials), sc.start if start is None else start,
                                sc.task if task is None else _task_from_user(task, table, sc.name),
