@@ -89,5 +89,7 @@ def test_cli_streams_flag(tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     assert "streams: independent" in (tmp_path / "s" / "config.yaml").read_text()
     assert json.loads((tmp_path / "s" / "provenance.json").read_text())["streams"] == "independent"
-    assert main(["sweep", "--study", "explore", "--trials", "2", "--streams", "nope",
-                 "--out", str(tmp_path / "t")]) == 2
+    with pytest.raises(SystemExit) as e:          # argparse's choices: one line, exit 2
+        main(["sweep", "--study", "explore", "--trials", "2", "--streams", "nope", "--out", str(tmp_path / "t")])
+    assert e.value.code == 2 and "invalid choice" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
