@@ -23,6 +23,7 @@ folder is refused (`HapjaxError`, exit 2) unless `overwrite`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -53,14 +54,24 @@ OWNED = (CHUNK_DIR, CONFIG_FILE, PROVENANCE_FILE, "results.csv", "trials", "desi
 
 # ----------------------------------------------------------------------------- atomic files
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` via a temporary file in the same folder and `os.replace`."""
+@contextlib.contextmanager
+def atomic_file(path: str | Path, mode: str = "wb"):
+    """The one atomic write of hapjax: a file handle on a temporary file beside `path`, flushed,
+    fsynced and moved onto `path` with `os.replace` when the block ends; removed if it raises.
+
+    A reader (or a run killed midway) sees the old file or the whole new one, never a part.
+
+    Args:
+      path: the final file.
+      mode: 'wb' (bytes) or 'w' (text, UTF-8, no newline translation).
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
+        kw = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **kw) as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -70,6 +81,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write `data` to `path` atomically (`atomic_file`)."""
+    with atomic_file(path, "wb") as f:
+        f.write(data)
 
 
 def check_out_folder(path, flag: str = "--out") -> Path:
@@ -136,6 +153,78 @@ def dump_yaml(config: dict) -> str:
 
     return yaml.safe_dump(config, sort_keys=False, allow_unicode=True, default_flow_style=None,
                           width=100)
+
+
+# ----------------------------------------------------------------------------- output folders
+
+#: The record a command leaves in the folder it writes: which command, and the hash of its
+#: settings (`claim_folder`). Chunked runs (sweep, study) are recognised by their manifest instead.
+RUN_RECORD = ".hapjax-run.json"
+
+
+def file_sha256(path) -> str | None:
+    """sha256 of a file's bytes, or None when `path` is None or names no file (a built-in name)."""
+    if path is None or not Path(str(path)).is_file():
+        return None
+    return hashlib.sha256(Path(str(path)).read_bytes()).hexdigest()
+
+
+def claim_folder(out, command: str, config: dict, owned, force: bool = False, flag: str = "--out") -> str:
+    """Take `out` for a run of `command` with `config`, the same way for every command.
+
+    * absent or empty, or holding a run of the same command and config: taken ('new' / 'same');
+    * holding another run (another command, other settings, or the files of a run from before
+      this record existed): refused with one line, unless `force`, which removes every `owned`
+      name and the record ('replaced'). Files the command does not own are never deleted.
+
+    The record `RUN_RECORD` is written (atomically) before anything else, so a folder cut short
+    by an interrupt is still recognised.
+
+    Args:
+      out: the folder.
+      command: the command's name ('explore', 'confusion', ...).
+      config: the settings that make two runs the same (JSON-able).
+      owned: the names (files or folders directly under `out`) this command writes.
+      force: replace another run.
+
+    Returns:
+      'new', 'same' or 'replaced'.
+
+    Raises:
+      HapjaxError: the folder cannot be written, or holds another run and `force` is False.
+    """
+    p = check_out_folder(out, flag)
+    h = config_hash({"command": command, "config": config})
+    record = p / RUN_RECORD
+    state = "new"
+    if p.exists():
+        old = None
+        if record.exists():
+            try:
+                old = json.loads(record.read_text())
+            except (OSError, ValueError):
+                old = {}
+        mine = [n for n in owned if (p / n).exists() or (p / n).is_symlink()]
+        if old is not None and old.get("hash") == h:
+            state = "same"
+        elif old is not None or mine:
+            what = (f"a `hapjax {old.get('command')}` run of other settings" if old and old.get("command") == command
+                    else f"a `hapjax {old.get('command')}` run" if old and old.get("command")
+                    else f"files of an earlier run ({', '.join(sorted(mine)[:3])})")
+            if not force:
+                raise HapjaxError(f"{flag} {str(out)!r} holds {what}; use another {flag}, or --force to replace it")
+            for n in owned:
+                q = p / n
+                if q.is_dir() and not q.is_symlink():
+                    shutil.rmtree(q)
+                elif q.exists() or q.is_symlink():
+                    q.unlink()
+            state = "replaced"
+    p.mkdir(parents=True, exist_ok=True)
+    if state != "same":
+        atomic_write_text(record, json.dumps({"command": command, "hash": h, "config": config},
+                                             indent=1, sort_keys=True, default=str) + "\n")
+    return state
 
 
 # ----------------------------------------------------------------------------- chunk arrays

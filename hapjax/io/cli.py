@@ -52,6 +52,8 @@ def use_every_core() -> int | None:
                                     else os.cpu_count() or 1)
     except ValueError:
         raise HapjaxError(f"HAPJAX_CPU_DEVICES={want!r} is not an integer") from None
+    if want and n < 1:
+        raise HapjaxError(f"HAPJAX_CPU_DEVICES={want!r} must be an integer ≥ 1")
     if n <= 1:
         return None
     os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
@@ -63,7 +65,11 @@ def enable_compilation_cache() -> str | None:
 
     The folder is $HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax/xla (~/.cache/hapjax/xla);
     HAPJAX_CACHE=off disables it. A later run of the same command then loads the kernels instead
-    of compiling them. Returns the folder, or None when disabled or not writable.
+    of compiling them. Returns the folder, or None when disabled (or the default folder is not
+    writable).
+
+    Raises:
+      HapjaxError: HAPJAX_CACHE names a folder that cannot be created or written.
     """
     import os
     from pathlib import Path
@@ -74,7 +80,13 @@ def enable_compilation_cache() -> str | None:
     path = Path(where) if where else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hapjax" / "xla"
     try:
         path.mkdir(parents=True, exist_ok=True)
+        ok = os.access(path, os.W_OK | os.X_OK)
     except OSError:
+        ok = False
+    if not ok:
+        if where:
+            raise HapjaxError(f"HAPJAX_CACHE={where!r} is not a writable folder; "
+                              "set it to one, or HAPJAX_CACHE=off")
         return None
     import jax
 
@@ -94,8 +106,8 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    enable_compilation_cache()
     try:
+        enable_compilation_cache()
         rc = args.func(args)
     except HapjaxError as e:
         sys.stderr.write(f"hapjax: error: {e}\n")
@@ -105,7 +117,8 @@ def main(argv=None) -> int:
         sys.stderr.write(f"hapjax: error: {where}{e.strerror or e}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("hapjax: interrupted; finished chunks are kept, rerun the same command to resume\n")
+        kept = getattr(args, "interrupted", "nothing of this run is kept; rerun the command")
+        sys.stderr.write(f"hapjax: interrupted; {kept}\n")
         return 130
     return int(rc or 0)
 

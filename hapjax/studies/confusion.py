@@ -38,9 +38,8 @@ import numpy as np
 from hapjax.engine.classify import _chunk_cells
 from hapjax.errors import HapjaxError
 from hapjax.model.materials import MaterialTable
+from hapjax.studies.intervals import Z95
 
-#: Two-sided 95 % normal quantile, for the Wilson intervals.
-Z95 = 1.959963984540054
 #: The paper's Table I, by number of samples (k + 1): rows true, columns perceived, 400 a row.
 PAPER_FILES = {1: "confusion_k0.csv", 5: "confusion_k4.csv"}
 #: Header cell of the paper's layout.
@@ -171,22 +170,15 @@ def confusion_counts(table: MaterialTable, trials: int, samples=(1, 5), noises=(
 # ============================================================================ statistics
 
 def wilson_interval(successes, n, z: float = Z95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a binomial proportion (default 95 %).
-
-    Args:
-      successes, n: arrays (broadcastable) of counts and trials (n ≥ 1).
+    """Wilson score interval of a binomial proportion (default 95 %): `hapjax.studies.intervals.wilson`.
 
     Returns:
       (low, high) float64 arrays in [0, 1].
     """
-    x = np.asarray(successes, np.float64)
-    n = np.asarray(n, np.float64)
-    p = x / n
-    z2 = z * z
-    d = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / d
-    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / d
-    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    from hapjax.studies.intervals import wilson
+
+    lo, hi = wilson(np.asarray(successes), np.asarray(n), z)
+    return np.asarray(lo, np.float64), np.asarray(hi, np.float64)
 
 
 def recognition(counts) -> dict:

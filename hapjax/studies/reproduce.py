@@ -70,10 +70,10 @@ def _code_fingerprint() -> str:
 
 
 def _atomic_write(path: Path, text: str):
+    from hapjax.engine.runner import atomic_write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    atomic_write_text(path, text)
 
 
 def _save_fig(fn, path: Path, *args, **kw):

@@ -55,14 +55,22 @@ class ExploreRun:
         return len(self.l)
 
     def summary(self) -> dict:
-        """Mean, std (ddof=1, as Table II) and 95 % interval of the mean of l, Γ, Γ/l; covered rate."""
+        """Mean, std (ddof=1, as Table II) and 95 % interval of the mean of l, Γ, Γ/l; covered rate.
+
+        The intervals follow `hapjax.studies.intervals` (the rule of every hapjax mean): l's stays
+        in [0, max_touches], Γ's and Γ/l's above 0, the covered rate's (Wilson) in [0, 1].
+        """
+        from hapjax.studies.intervals import describe, metric_range, wilson
+
         out = {}
+        horizon = float(np.asarray(self.params.max_touches))
         for k in ("l", "gamma", "gamma_per_l"):
-            x = getattr(self, k).astype(np.float64)
-            sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-            half = 1.96 * sd / np.sqrt(len(x))
-            out[k] = dict(mean=float(np.mean(x)), std=sd, ci95=[float(np.mean(x) - half), float(np.mean(x) + half)])
-        out["covered_rate"] = float(np.mean(self.covered))
+            d = describe(getattr(self, k), *metric_range(k, horizon))
+            ci = [d["mean"], d["mean"]] if d["lo"] is None else [d["lo"], d["hi"]]
+            out[k] = dict(mean=d["mean"], std=d["std"] or 0.0, ci95=ci)
+        k = int(np.sum(self.covered))
+        out["covered_rate"] = k / self.n
+        out["covered_ci95"] = list(wilson(k, self.n))
         out["trials"] = self.n
         return out
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import sys
 from pathlib import Path
 
 from hapjax.errors import HapjaxError
+from hapjax.io.options import add_force, on_interrupt, parse_seed
 
 
 def register(sub):
@@ -26,7 +26,7 @@ def register(sub):
     p.add_argument("--u-sigma", type=float, default=None, help="σ of nearest-decay and decay-omega (default 1.25)")
     p.add_argument("--tie", default="first", choices=("first", "random"), help="argmax tie rule")
     p.add_argument("--noise", type=float, default=0.0, help="λ, sensor noise (Table II: 0)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", default="0", help="base seed, 0..2^32-1 (default 0)")
     p.add_argument("--max-touches", type=int, default=100)
     p.add_argument("--materials", metavar="FILE", help="material table (default: shipped fitted table)")
     p.add_argument("--chunk", type=int, default=None,
@@ -34,13 +34,20 @@ def register(sub):
     p.add_argument("--trace", action="store_true", help="write trace.csv: every touch's voxel and samples")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--out", required=True, help="output folder")
+    add_force(p)
+    on_interrupt(p, "nothing of this run was written: explore writes its files once every trial has run, "
+                    "and cannot resume; rerun the command")
     p.set_defaults(func=run)
 
 
+#: What `hapjax explore` writes in --out (and what --force may remove there).
+OWNED = ("trials.csv", "trace.csv", "table2.csv", "summary.json", "scenario.png", "path_trial0.png")
+
+
 def _write(path: Path, text: str):
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    from hapjax.engine.runner import atomic_write_text
+
+    atomic_write_text(path, text)
 
 
 def run(args):
@@ -52,6 +59,7 @@ def run(args):
 
     if args.trials < 1:
         raise HapjaxError(f"trials={args.trials} must be ≥ 1")
+    args.seed = parse_seed(args.seed)
     PARAMS["noise"].parse(args.noise)
     PARAMS["max_touches"].parse(args.max_touches)
     from hapjax.model.params import ExploreParams
@@ -59,16 +67,22 @@ def run(args):
     params = ExploreParams() if args.u_sigma is None else ExploreParams(u_sigma=PARAMS["u_sigma"].parse(args.u_sigma))
     table = load_table(args.materials)
     sc = load_scenario(args.scenario, table, start=args.start, task=args.task)
-    from hapjax.engine.runner import check_out_folder
+    from hapjax.engine.runner import claim_folder, file_sha256
 
-    out = check_out_folder(args.out)
+    settings = {k: v for k, v in sorted(vars(args).items())
+                if k not in ("out", "quiet", "force", "func", "interrupted", "command")}
+    for k in ("scenario", "materials"):   # a file argument: what it holds, not only its name
+        settings[f"{k}_sha256"] = file_sha256(settings.get(k))
+    out = Path(args.out)
+    claim_folder(out, "explore", settings, OWNED, force=args.force)
     # the visit map needs every touch, so keep the trace internally even without --trace
     run_ = simulate(sc, args.trials, table=table, params=params, reading=args.reading, policy=args.policy,
                     fill=args.fill, tie=args.tie, noise=args.noise, max_touches=args.max_touches, seed=args.seed,
                     chunk=args.chunk, trace=True, progress=not args.quiet)
     reading = run_.config.reading
     label = reading if args.policy == "pi_tar" else f"{reading}, {args.policy}"
-    out.mkdir(parents=True, exist_ok=True)
+    for name in OWNED:          # explore cannot resume: a rerun replaces every file of the last one
+        (out / name).unlink(missing_ok=True)
     _write(out / "trials.csv", run_.trials_csv())
     if args.trace:
         _write(out / "trace.csv", run_.trace_csv())

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
+from hapjax.studies.intervals import mean_interval, metric_range
+from hapjax.studies.intervals import wilson as _wilson
 from hapjax.studies.sweep.plan import Plan
 from hapjax.studies.sweep.spec import EXPLORE_COLUMNS, Z95
 
@@ -44,29 +45,15 @@ class Moments:
             return None
         return math.sqrt(max(self.s2 - self.s1 * self.s1 / self.n, 0.0) / (self.n - 1))
 
-    def interval(self) -> tuple[float | None, float | None]:
-        """95 % Student-t interval of the mean (None for fewer than two values)."""
-        s = self.std()
-        if s is None:
-            return None, None
-        from scipy.stats import t as student
-
-        h = float(student.ppf(0.975, self.n - 1)) * s / math.sqrt(self.n)
-        m = self.mean()
-        return m - h, m + h
+    def interval(self, lower: float | None = None, upper: float | None = None) -> tuple[float | None, float | None]:
+        """95 % interval of the mean by `hapjax.studies.intervals.mean_interval` (None for fewer
+        than two values); `lower`/`upper` are the range the values can take."""
+        return mean_interval(self.n, self.mean(), self.std(), lower, upper)
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion k / n."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo = 0.0 if k == 0 else max(0.0, centre - half)
-    hi = 1.0 if k == n else min(1.0, centre + half)
-    return lo, hi
+    """95 % Wilson score interval of a binomial proportion k / n (`hapjax.studies.intervals.wilson`)."""
+    return _wilson(int(k), int(n), z)
 
 
 def fmt(v) -> str:
@@ -91,17 +78,13 @@ def _csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
 
 
 class _AtomicCSV:
-    """A CSV written row block by row block into a temp file, moved into place on close."""
+    """A CSV written row block by row block through `runner.atomic_file`, moved into place on close."""
 
     def __init__(self, path: Path, header: Sequence[str]):
-        import tempfile
+        from hapjax.engine.runner import atomic_file
 
-        from hapjax.engine.runner import _umask
-
-        self.path = path
-        fd, self.tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        os.chmod(self.tmp, 0o666 & ~_umask())
-        self.f = os.fdopen(fd, "w", newline="")
+        self._cm = atomic_file(path, "w")
+        self.f = self._cm.__enter__()
         self.w = csv.writer(self.f, lineterminator="\n")
         self.w.writerow(header)
 
@@ -109,17 +92,13 @@ class _AtomicCSV:
         self.w.writerows(rows)
 
     def close(self) -> None:
-        self.f.flush()
-        os.fsync(self.f.fileno())
-        self.f.close()
-        os.replace(self.tmp, self.path)
+        self._cm.__exit__(None, None, None)
 
     def abort(self) -> None:
-        self.f.close()
         try:
-            os.unlink(self.tmp)
-        except FileNotFoundError:
-            pass
+            raise RuntimeError("aborted")
+        except RuntimeError as e:
+            self._cm.__exit__(type(e), e, e.__traceback__)
 
 
 def _f32(a) -> list[str]:
@@ -190,8 +169,9 @@ def _explore_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
                         _f32(seg["gamma_per_l"]), seg["covered"].astype(np.int8).tolist()))
         t0 += hi - lo
     row = [s, scen] + value_columns(plan, s) + [plan.spec.trials]
+    horizon = float(plan.values["max_touches"][s]) if "max_touches" in plan.values else plan.horizon
     for q in ("gamma_per_l", "gamma", "l"):
-        row += [acc[q].mean(), acc[q].std(), *acc[q].interval()]
+        row += [acc[q].mean(), acc[q].std(), *acc[q].interval(*metric_range(q, horizon))]
     return row + [n_cov / plan.spec.trials, *wilson(n_cov, plan.spec.trials)]
 
 
