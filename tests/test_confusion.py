@@ -119,18 +119,22 @@ def test_cli_several_noise_levels_layout(tmp_path, capsys):
         for j, k in enumerate((4, 0)):
             assert np.array_equal(cf.read_confusion_csv(out / d / f"confusion_k{k}.csv"), counts[i, j])
             assert (out / d / f"confusion_k{k}.png").exists()
-    for k in (0, 4):  # the first level is also at the top
-        for ext in ("csv", "png"):
-            assert (out / f"confusion_k{k}.{ext}").read_bytes() == (out / "noise_1" / f"confusion_k{k}.{ext}").read_bytes()
+    # no unlabelled table at the top that is silently one of the levels
+    assert not list(out.glob("confusion_k*"))
     assert (out / "noise_recognition.png").stat().st_size > 10_000
     doc = json.loads((out / "recognition.json").read_text())
-    assert doc["layout"]["top_level_noise"] == 1.0
     assert doc["layout"]["dirs"] == {"1": "noise_1", "0.5": "noise_0.5"}
     assert [(r["noise"], r["samples"], r["setting"]) for r in doc["results"]] == [
         (1.0, 5, 0), (1.0, 1, 0), (0.5, 5, 1), (0.5, 1, 1)]
     with_tv = [(r["noise"], r["samples"]) for r in doc["results"] if r["average"]["tv_paper"] is not None]
     assert sorted(with_tv) == [(0.5, 1), (0.5, 5)]
     assert len(stdout.strip().splitlines()) == 1 + 4 + 1
+    # the same folder: another run is refused with one line, --force replaces it whole
+    rc, _, err = run_cli(["confusion", "--trials", "40", "--out", str(out), "--quiet"], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "--force" in err
+    rc, _, err = run_cli(["confusion", "--trials", "40", "--out", str(out), "--quiet", "--force"], capsys)
+    assert rc == 0, err
+    assert not list(out.glob("noise_*")) and (out / "confusion_k0.csv").exists()
 
 
 @pytest.mark.parametrize("argv,needles", [

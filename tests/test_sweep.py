@@ -243,7 +243,8 @@ def test_results_identical_for_any_chunk(tmp_path):
     assert [r["max_touches"] for r in rows[:2]] == ["7", "12"]
     assert [r["scenario"] for r in rows] == ["I"] * 4 + ["III"] * 4
     trial = list(csv.DictReader(open(a / "trials" / "setting_0000.csv")))
-    assert list(trial[0]) == list(sweep.EXPLORE_COLUMNS)
+    assert list(trial[0]) == ["setting", "noise", "max_touches"] + list(sweep.EXPLORE_COLUMNS)
+    assert {(r["setting"], r["noise"], r["max_touches"]) for r in trial} == {("0", rows[0]["noise"], "7")}
     assert [int(r["trial"]) for r in trial] == [0, 1, 2, 3, 4]
     assert all(int(r["l"]) <= 7 for r in trial)
     assert not (a / "line.png").exists() and (a / "heatmap.png").exists()  # noise × max_touches
@@ -265,7 +266,7 @@ def test_rerun_same_command_and_changed_command(tmp_path, capsys):
     assert files_of(out) == first
     changed = [a if a != "noise=0,0.5" else "noise=0,0.4" for a in argv]
     rc, err = cli(changed, capsys)
-    assert rc == 2 and "different config" in err and "--overwrite" in err
+    assert rc == 2 and "different config" in err and "--force" in err
     assert files_of(out) == first
     assert main(changed + ["--overwrite"]) == 0
     assert "0.4" in (out / "results.csv").read_text()
@@ -377,7 +378,10 @@ def test_confusion_sweep(tmp_path):
     for r in rows:
         assert int(r["decisions"]) == 60 and 0 <= float(r["rate_lo"]) <= float(r["rate"]) <= float(r["rate_hi"]) <= 1
     trials = list(csv.reader(open(a / "trials" / "setting_0003.csv")))
-    assert trials[0] == ["material", "trial", "decided_1", "decided_2", "decided_3"]
+    assert trials[0][-5:] == ["material", "trial", "decided_1", "decided_2", "decided_3"]
+    assert trials[0][0] == "setting" and {tuple(r[:trials[0].index("material")]) for r in trials[1:]} == {
+        ("3",) + tuple(rows[3][n] for n in trials[0][1:trials[0].index("material")])}
+    trials = [r[trials[0].index("material"):] for r in trials]
     assert len(trials) == 61
     # the documented key and the compiled sample count: setting 3 (λ=0.5, 3 samples), material 8
     f = jax.random.fold_in

@@ -297,7 +297,7 @@ class ChunkStore:
             try:
                 docs.append(json.loads(p.read_text()))
             except (OSError, ValueError):
-                raise HapjaxError(f"{p}: unreadable manifest; rerun with --overwrite to start afresh") from None
+                raise HapjaxError(f"{p}: unreadable manifest; rerun with --force to start afresh") from None
         return docs
 
     # -- checks (no writes)
@@ -327,18 +327,18 @@ class ChunkStore:
             if ours and (not cfg.exists() or cfg.read_text() == dump_yaml(self.config)):
                 return "overwrite"
             raise HapjaxError(f"--out {str(self.out)!r} exists, is not empty and holds no hapjax run "
-                              f"(no {CHUNK_DIR}/{MANIFEST}); choose another folder or pass --overwrite")
+                              f"(no {CHUNK_DIR}/{MANIFEST}); choose another folder or pass --force")
         old = {d.get("config_hash") for d in docs}
         if old != {self.hash}:
             raise HapjaxError(f"--out {str(self.out)!r} holds a run of a different config "
                               f"(hash {sorted(old)[0][:12]}, this command {self.hash[:12]}; see its "
-                              f"{CONFIG_FILE}); use another --out, or --overwrite to replace it")
+                              f"{CONFIG_FILE}); use another --out, or --force to replace it")
         done = self._done_from(docs)
         sizes = {d.get("chunk_size") for d in docs}
         if len(done) < self.n_chunks and sizes != {self.chunk_size}:
             raise HapjaxError(f"--out {str(self.out)!r} holds an unfinished run with --chunk "
                               f"{sorted(sizes)[0]}; rerun with --chunk {sorted(sizes)[0]} to resume, "
-                              "or --overwrite to start afresh")
+                              "or --force to start afresh")
         return "resume"
 
     @staticmethod

@@ -250,8 +250,10 @@ def format_confusion_csv(counts) -> str:
 
 def write_confusion_csv(counts, path) -> Path:
     """Write `format_confusion_csv(counts)` to `path` (parent folders must exist)."""
+    from hapjax.engine.runner import atomic_write_text
+
     p = Path(path)
-    p.write_text(format_confusion_csv(counts))
+    atomic_write_text(p, format_confusion_csv(counts))
     return p
 
 

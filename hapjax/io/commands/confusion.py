@@ -4,8 +4,8 @@ Output layout in --out DIR:
 
 * one noise level (the default λ = 0.5): everything directly in DIR;
 * several levels: each level's tables and heatmaps in ``DIR/noise_{λ}/`` (λ written with
-  ``%g``: noise_0.25, noise_0.5, noise_1), and a copy of the *first* level's in DIR itself, so
-  DIR/confusion_k*.csv always exist; plus ``noise_recognition.png``.
+  ``%g``: noise_0.25, noise_0.5, noise_1), and ``noise_recognition.png`` in DIR; no table sits
+  at the top, so none can be taken for another level's.
 
 Files:
 
@@ -25,9 +25,10 @@ Setting s of the key convention is the position of λ in --noise (see `hapjax.st
 from __future__ import annotations
 
 import json
-import shutil
 import sys
 from pathlib import Path
+
+from hapjax.io.options import add_force, on_interrupt
 
 EPILOG = """examples:
   hapjax confusion --out runs/table1                       # the paper's Table I, 400 trials
@@ -52,7 +53,19 @@ def register(sub):
     p.add_argument("--chunk", default=None, metavar="C", help="trials per jitted call; memory follows it")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", help="output folder (required)")
+    add_force(p)
+    on_interrupt(p, "nothing of this run was written: confusion writes its files once every trial has run; "
+                    "rerun the command")
     p.set_defaults(func=run)
+
+
+#: What `hapjax confusion` writes directly in --out (and what --force may remove there).
+OWNED = ("confusion_k*", "noise_*", "noise_recognition.png", "gaussians.png", "materials.csv",
+         "recognition.csv", "recognition.json")
+
+
+def _owned(out: Path) -> list[str]:
+    return sorted({p.name for pat in OWNED for p in out.glob(pat)}) if out.is_dir() else []
 
 
 def _split(text: str, name: str) -> list[str]:
@@ -94,10 +107,13 @@ def run(args):
     dirs = [_noise_dir(v) for v in noises]
     if len(set(dirs)) != len(dirs):
         raise HapjaxError(f"--noise={args.noise!r}: duplicate noise level")
-    from hapjax.engine.runner import check_out_folder
+    from hapjax.engine.runner import atomic_write_text, claim_folder, file_sha256
 
-    out = check_out_folder(args.out)
+    out = Path(args.out)
     table = load_table(args.materials)
+    settings = dict(trials=trials, samples=list(samples), noise=list(noises), seed=seed, chunk=chunk,
+                    materials=args.materials, materials_sha256=file_sha256(args.materials))
+    claim_folder(out, "confusion", settings, _owned(out), force=args.force)
     if args.materials is None:
         meta = default_table_metadata()
         source = "default table (estimated by fitting the paper's Table I; see `hapjax calibrate`)"
@@ -149,7 +165,10 @@ def run(args):
         plot_noise_bars,
     )
 
-    out.mkdir(parents=True, exist_ok=True)
+    import shutil
+
+    for name in _owned(out):    # a rerun replaces every file of the last one
+        (shutil.rmtree if (out / name).is_dir() else Path.unlink)(out / name)
     written = []
 
     def level_files(folder: Path, i: int):
@@ -167,21 +186,16 @@ def run(args):
     else:
         for i in range(len(noises)):
             level_files(out / dirs[i], i)
-        for s in samples:  # the first level's tables and heatmaps also at the top
-            for ext in ("csv", "png"):
-                name = f"confusion_k{s - 1}.{ext}"
-                shutil.copyfile(out / dirs[0] / name, out / name)
-                written.append(out / name)
         plot_noise_bars(counts, noises, samples, trials, path=out / "noise_recognition.png")
         written.append(out / "noise_recognition.png")
     plot_gaussians(table, out / "gaussians.png")
     written.append(out / "gaussians.png")
-    (out / "materials.csv").write_text(table.to_csv())
+    atomic_write_text(out / "materials.csv", table.to_csv())
     written.append(out / "materials.csv")
 
     header = ["noise", "samples", "k", "material", "name", "correct", "trials", "rate",
               "ci95_low", "ci95_high", "paper_rate", "tv_paper"]
-    (out / "recognition.csv").write_text("".join(",".join(map(str, r)) + "\n" for r in [header] + csv_rows))
+    atomic_write_text(out / "recognition.csv", "".join(",".join(map(str, r)) + "\n" for r in [header] + csv_rows))
     written.append(out / "recognition.csv")
     doc = {
         "study": "hapjax confusion (paper Table I; noise levels: the paper's bar figure)",
@@ -191,13 +205,12 @@ def run(args):
                           "s = position of λ in noise; normals = jax.random.normal(trial_key, (max(samples), 2))",
         "noise_model": "e' ~ N(mu_E, sqrt(sigma_E^2 + (noise*mu_E)^2)), likewise C; clean classifier, MAP, "
                        "ties to the lowest index",
-        "layout": {"top_level_noise": noises[0],
-                   "dirs": {f"{v:g}": ("." if len(noises) == 1 else dirs[i]) for i, v in enumerate(noises)}},
+        "layout": {"dirs": {f"{v:g}": ("." if len(noises) == 1 else dirs[i]) for i, v in enumerate(noises)}},
         "table": {"source": source, "file": args.materials, "names": list(table.names), "metadata": meta},
         "paper_average": {str(s): float(cf.recognition(t)["average"]) for s, t in paper.items()},
         "results": results,
     }
-    (out / "recognition.json").write_text(json.dumps(doc, indent=1, default=_json_default) + "\n")
+    atomic_write_text(out / "recognition.json", json.dumps(doc, indent=1, default=_json_default) + "\n")
     written.append(out / "recognition.json")
 
     # ---- summary

@@ -12,7 +12,10 @@ def register(sub):
     p.add_argument("file", metavar="FILE.yaml", help="study file")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out:')")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    p.add_argument("--overwrite", action="store_true", help="replace another run in the folder")
+    p.add_argument("--force", "--overwrite", action="store_true", dest="overwrite",
+                   help="replace another run in the folder (--overwrite: the older name)")
+    p.set_defaults(interrupted="finished chunks are kept in the run folder's .chunks/; "
+                               "rerun the same command to resume")
     from hapjax.io.commands.sweep import add_process_args
 
     add_process_args(p)

@@ -12,7 +12,7 @@ EPILOG = """examples:
   hapjax sweep --list-params
 
 Rerun the same command after an interruption to resume; a different command into the same
---out is refused unless --overwrite.
+--out is refused unless --force.
 
 several JAX processes (hosts), one command each; chunk i runs on process i % P, process 0
 writes the outputs (the same files as one process; see docs/scaling.md):
@@ -48,7 +48,10 @@ def register(sub):
     p.add_argument("--seed", default="0", help="base seed (default 0)")
     p.add_argument("--chunk", default=None, help="items per chunk: memory follows it (default: explore 512, confusion 65536)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--overwrite", action="store_true", help="replace another run in --out")
+    p.add_argument("--force", "--overwrite", action="store_true", dest="overwrite",
+                   help="replace another run in the folder (--overwrite: the older name)")
+    p.set_defaults(interrupted="finished chunks are kept in the run folder's .chunks/; "
+                               "rerun the same command to resume")
     p.add_argument("--out", metavar="DIR", help="output folder")
     p.add_argument("--list-params", action="store_true", help="print every parameter and exit")
     add_process_args(p)

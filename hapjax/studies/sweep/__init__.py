@@ -41,8 +41,9 @@ streams the outputs setting by setting, so memory follows the chunk, not the tri
   for confusion `samples`, `decisions` (trials × materials), `rate`, `rate_lo`, `rate_hi` after
   the setting's `samples`, and `rate_k`, `rate_k_lo`, `rate_k_hi` after k = 1 … samples
   (average recognition rate over all materials, Wilson intervals; empty beyond `samples`).
-- `trials/setting_{s:04d}.csv`: explore `scenario,trial,l,gamma,gamma_per_l,covered`;
-  confusion `material,trial,decided_1,…` (1-based material numbers).
+- `trials/setting_{s:04d}.csv`: `setting` and the swept parameters' values on every row, then
+  explore `scenario,trial,l,gamma,gamma_per_l,covered`; confusion `material,trial,decided_1,…`
+  (1-based material numbers).
 - `line.png` or `heatmap.png` (`hapjax.io.plots.sweep`; none for a design that is not a product).
 """
 

@@ -165,7 +165,7 @@ def _explore_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
         n_cov += int(np.sum(seg["covered"]))
         if tw:
             n = hi - lo
-            tw.rows(zip([scen] * n, range(t0, t0 + n), seg["l"].tolist(), _f32(seg["gamma"]),
+            tw.rows(zip(*([[v] * n for v in _setting_cells(plan, s)]), [scen] * n, range(t0, t0 + n), seg["l"].tolist(), _f32(seg["gamma"]),
                         _f32(seg["gamma_per_l"]), seg["covered"].astype(np.int8).tolist()))
         t0 += hi - lo
     row = [s, scen] + value_columns(plan, s) + [plan.spec.trials]
@@ -186,7 +186,9 @@ def _confusion_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
         m, t = idx // N, idx % N
         correct += np.sum(dec == m[:, None], axis=0)
         if tw:
-            tw.rows(np.concatenate([m[:, None] + 1, t[:, None], dec[:, :k_s] + 1], axis=1).tolist())
+            pre = _setting_cells(plan, s)
+            tw.rows(pre + r for r in
+                    np.concatenate([m[:, None] + 1, t[:, None], dec[:, :k_s] + 1], axis=1).tolist())
         item += hi - lo
     n = plan.per_setting
     rate = [(float(c / n), *wilson(int(c), n)) for c in correct]
@@ -197,11 +199,20 @@ def _confusion_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
     return row
 
 
+def _setting_cells(plan: Plan, s: int) -> list:
+    """The first cells of every row of setting s's trial file: its index and parameter values,
+    so that the file alone says which setting it holds."""
+    return [s] + [fmt(v) for v in value_columns(plan, s)]
+
+
 def trial_header(plan: Plan, s: int) -> list[str]:
+    """`setting`, the swept parameters, then explore `scenario,trial,l,...` or confusion
+    `material,trial,decided_1,...`."""
+    pre = ["setting"] + list(plan.axis_names)
     if plan.spec.study == "explore":
-        return list(EXPLORE_COLUMNS)
+        return pre + list(EXPLORE_COLUMNS)
     k_s = int(plan.values["samples"][s])
-    return ["material", "trial"] + [f"decided_{k}" for k in range(1, k_s + 1)]
+    return pre + ["material", "trial"] + [f"decided_{k}" for k in range(1, k_s + 1)]
 
 
 def write_outputs(plan: Plan, store, out: Path) -> list[dict]:
