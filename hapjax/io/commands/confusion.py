@@ -159,13 +159,13 @@ def run(args):
                                  "" if d["tv_paper"] is None else f"{d['tv_paper']:.6f}"])
 
     # ---- write
+    import shutil
+
     from hapjax.io.plots.perception import (
         plot_confusion_pair,
         plot_gaussians,
         plot_noise_bars,
     )
-
-    import shutil
 
     for name in _owned(out):    # a rerun replaces every file of the last one
         (shutil.rmtree if (out / name).is_dir() else Path.unlink)(out / name)
