@@ -48,6 +48,30 @@ def test_rerun_resumes_every_stage_and_rewrites_the_same_report(quick):
     assert (out / "REPORT.md").read_bytes() == before
 
 
+def test_report_links_resolve_outside_the_repository(quick):
+    """Every relative link and image of REPORT.md names a file that exists (the run folder is a
+    temporary folder outside the repository; the SPEC link reaches the source tree's)."""
+    import re
+
+    out, _, _ = quick
+    report = (out / "REPORT.md").read_text()
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", report)
+    assert any("SPEC.md" in x for x in links)
+    for x in links:
+        if not x.startswith(("http://", "https://")):
+            assert (out / x).exists(), x
+
+
+def test_another_configuration_is_refused_then_forced(quick, tmp_path):
+    from hapjax.errors import HapjaxError
+
+    out, cfg, _ = quick
+    with pytest.raises(HapjaxError, match="--force"):
+        reproduce(out, ReproduceConfig.quick(seed=1), quiet=True)
+    with pytest.raises(HapjaxError, match="seed"):
+        ReproduceConfig(seed=-1)
+
+
 def test_explore_csv_is_deterministic(quick):
     from hapjax.studies.simulate import simulate
 

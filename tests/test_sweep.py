@@ -130,9 +130,17 @@ def test_cli_bad_yaml_scenario_file(tmp_path, capsys):
 def test_list_params(capsys):
     assert main(["sweep", "--list-params"]) == 0
     text = capsys.readouterr().out
+    lines = text.splitlines()
+    assert max(map(len, lines)) <= 100                  # readable in a 100-column terminal
     for name, p in PARAMS.items():
-        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
-        assert p.allowed() in line and ",".join(p.studies) in line
+        i = next(i for i, ln in enumerate(lines) if ln.startswith(name + " "))
+        assert ",".join(p.studies) in lines[i]
+        block = []
+        for ln in lines[i + 1:]:
+            if not ln.startswith(" "):
+                break
+            block.append(ln.strip())
+        assert p.allowed() in " ".join(block) and p.doc in " ".join(block)
     assert "confusion: 0.5" in text
 
 

@@ -169,7 +169,8 @@ def file_sha256(path) -> str | None:
     return hashlib.sha256(Path(str(path)).read_bytes()).hexdigest()
 
 
-def claim_folder(out, command: str, config: dict, owned, force: bool = False, flag: str = "--out") -> str:
+def claim_folder(out, command: str, config: dict, owned, force: bool = False, flag: str = "--out",
+                 adopt: bool = False) -> str:
     """Take `out` for a run of `command` with `config`, the same way for every command.
 
     * absent or empty, or holding a run of the same command and config: taken ('new' / 'same');
@@ -186,6 +187,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
       config: the settings that make two runs the same (JSON-able).
       owned: the names (files or folders directly under `out`) this command writes.
       force: replace another run.
+      adopt: take a folder of `owned` files without a record as this command's (bench: its
+        suite.csv grows run by run, and predates the record).
 
     Returns:
       'new', 'same' or 'replaced'.
@@ -205,8 +208,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
             except (OSError, ValueError):
                 old = {}
         mine = [n for n in owned if (p / n).exists() or (p / n).is_symlink()]
-        if old is not None and old.get("hash") == h:
-            state = "same"
+        if (old is not None and old.get("hash") == h) or (old is None and adopt):
+            state = "same" if old is not None else "new"
         elif old is not None or mine:
             what = (f"a `hapjax {old.get('command')}` run of other settings" if old and old.get("command") == command
                     else f"a `hapjax {old.get('command')}` run" if old and old.get("command")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from hapjax.errors import HapjaxError
 
 MAX_SEED = 2**32 - 1
@@ -26,3 +28,13 @@ def add_force(p, what: str = "another run in --out") -> None:
 def on_interrupt(p, message: str) -> None:
     """What the CLI prints after Ctrl-C for this command: say truthfully what was kept."""
     p.set_defaults(interrupted=message)
+
+
+class DefaultsHelp(argparse.HelpFormatter):
+    """Help that ends each option's line with its default, where it has one worth saying."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default in (None, False, "", argparse.SUPPRESS) or "default" in text:
+            return text
+        return f"{text} (default %(default)s)"

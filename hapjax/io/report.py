@@ -9,7 +9,17 @@ import numpy as np
 
 from hapjax.model.materials import MATERIAL_NAMES
 
-SPEC = "../docs/SPEC.md"
+#: The SPEC, in the source tree beside the package (absent from an installed wheel).
+SPEC_FILE = Path(__file__).resolve().parents[2] / "docs" / "SPEC.md"
+
+
+def spec_link(out_dir=None) -> str | None:
+    """The SPEC's address relative to the folder REPORT.md is written to (None: no SPEC here)."""
+    import os
+
+    if not SPEC_FILE.exists():
+        return None
+    return Path(os.path.relpath(SPEC_FILE, Path(out_dir or ".").resolve())).as_posix()
 
 #: Where hapjax departs from (or fills a gap in) the paper's text; (what, why, SPEC lines).
 DEPARTURES = (
@@ -102,12 +112,14 @@ def render(cfg, results: dict, out_dir=None) -> str:
     """Markdown report from the JSON results of the reproduce stages (`out_dir`: the folder it is
     written to, where the readings study's results are looked for)."""
     L = []
+    link = spec_link(out_dir)
+    spec_ref = f"[SPEC]({link})" if link else "SPEC (docs/SPEC.md of the hapjax source)"
     quick = cfg.explore_trials < 1000
     L.append("# hapjax: reproduction of Martins, Ferreira & Dias (IROS 2014)\n")
     L.append(f"Written by `hapjax reproduce{' --quick' if quick else ''}` (seed {cfg.seed}). "
              "Every number below is measured by this run; the paper's numbers are from its Tables I and II. "
-             "The model's readings of what the paper leaves open are fixed in [SPEC]({}); "
-             "see *Departures* at the end.\n".format(SPEC))
+             f"The model's readings of what the paper leaves open are fixed in {spec_ref}; "
+             "see *Departures* at the end.\n")
     if quick:
         L.append("> **Quick run**: fewer trials than the full reproduction; intervals are wide. "
                  "Run `hapjax reproduce` for the full numbers.\n")
@@ -254,7 +266,7 @@ def render(cfg, results: dict, out_dir=None) -> str:
     L.append("| what hapjax does | why | SPEC |")
     L.append("|---|---|---|")
     for what, why, lines in DEPARTURES:
-        L.append(f"| {what} | {why} | [{lines}]({SPEC}#{lines}) |")
+        L.append(f"| {what} | {why} | " + (f"[{lines}]({link}#{lines})" if link else lines) + " |")
     L.append("")
     L.append("## Configuration of this run\n")
     L.append("```")

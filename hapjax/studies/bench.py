@@ -376,8 +376,10 @@ def write(rows: list[dict], out_dir: Path, command: str = "hapjax bench") -> lis
         if new:
             w.writeheader()
         w.writerows(rows)
+    from hapjax.engine.runner import atomic_write_text
+
     md = out_dir / "BENCH.md"
-    md.write_text(bench_markdown(rows, command))
+    atomic_write_text(md, bench_markdown(rows, command))
     png = out_dir / "throughput.png"
     plot(rows, png)
     return [f, md, png]

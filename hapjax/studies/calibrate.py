@@ -458,4 +458,6 @@ def write_table(table: MaterialTable, info: dict, path: str | Path) -> None:
         "fit": fit,
     }
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
-    Path(path).write_text(text)
+    from hapjax.engine.runner import atomic_write_text
+
+    atomic_write_text(path, text)

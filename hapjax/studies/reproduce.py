@@ -47,6 +47,12 @@ class ReproduceConfig:
     default_fill: str = "nearest"
     chunk: int = 256
 
+    def __post_init__(self):
+        from hapjax.errors import HapjaxError
+
+        if not (isinstance(self.seed, (int, np.integer)) and 0 <= self.seed < 2**32):
+            raise HapjaxError(f"seed={self.seed!r} must be an integer in 0..{2**32 - 1}")
+
     @staticmethod
     def quick(seed: int = 0) -> "ReproduceConfig":
         return ReproduceConfig(seed=seed, confusion_stats_trials=1000, noise_trials=400,
@@ -185,7 +191,8 @@ def stage_explore(cfg, out: Path, table, log) -> dict:
                 np.savez_compressed(out / "explore" / fill / name / "trial0.npz", path=run.path[0], e=run.e[0],
                                     c=run.c[0], l=run.l[0])
         _save_fig(figure_scenarios, out / "figures" / f"fig7_scenarios_{fill}.png", scs, counts=counts,
-                  fill_label=f"({fill}, {cfg.explore_trials} trials)")
+                  fill_label=f"({fill}, {cfg.explore_trials} trials)", names=table.names,
+                  trials=cfg.explore_trials)
         plt.close("all")
     return res
 
@@ -272,21 +279,31 @@ class _Log:
             print(msg, file=sys.stderr, flush=True)
 
 
-def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, quiet: bool = False) -> dict:
+#: What `reproduce` writes in its folder (and what `force` may remove there). Other commands'
+#: folders beside them (results/bench, results/studies) are left alone.
+OWNED = ("REPORT.md", "materials.csv", "provenance.json", "confusion", "noise", "explore", "figures", "data",
+         ".stages")
+
+
+def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, quiet: bool = False,
+              force: bool = False) -> dict:
     """Run every stage (resuming finished ones) and write REPORT.md under `out`.
+
+    A folder holding a reproduction of another configuration (or one from before the folder kept
+    its run record) is refused unless `force`, which removes the files of the earlier run.
 
     Returns:
       {stage: its JSON result}.
     """
-    from hapjax.engine.runner import check_out_folder
+    from hapjax.engine.runner import claim_folder
     from hapjax.io import report
     from hapjax.model.materials import load_table
 
     cfg = cfg or ReproduceConfig()
-    out = check_out_folder(out)
+    out = Path(out)
     table = load_table(None)  # the paper's results on the shipped default table
+    claim_folder(out, "reproduce", asdict(cfg), OWNED, force=force)
     log = _Log(quiet)
-    out.mkdir(parents=True, exist_ok=True)
     results, times = {}, {}
     for i, (name, fn) in enumerate(STAGES):
         marker = out / ".stages" / f"{name}.json"

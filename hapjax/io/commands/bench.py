@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from hapjax.io.options import DefaultsHelp, add_force, on_interrupt
+
 
 def _ints(s):
     from hapjax.errors import HapjaxError
@@ -19,26 +21,46 @@ def _ints(s):
 
 def register(sub):
     p = sub.add_parser("bench", help="benchmark suite: NumPy loop, dense, incremental and fast kernels side "
-                                     "by side; CSV and a throughput plot")
-    p.add_argument("--what", choices=["explore", "perception", "both"], default="both")
-    p.add_argument("--scenario", default="II", help="exploration scenario (default II)")
-    p.add_argument("--fill", choices=["nearest", "prior"], default="nearest")
-    p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run (default 4096)")
-    p.add_argument("--batches", default="64,256,1024", help="exploration batch sizes (default 64,256,1024)")
-    p.add_argument("--kernels", default="fast,incremental", help="kernels timed at every batch size")
-    p.add_argument("--readings", default="", help="other readings timed as `hapjax explore` runs them (the generic "
+                                     "by side; CSV and a throughput plot",
+                       description="Time hapjax's kernels against a NumPy loop and the dense reference: "
+                                   "exploration touches per second and perception samples per second, the "
+                                   "median of interleaved repeats after a compile. Appends the rows to "
+                                   "OUT/suite.csv and rewrites OUT/BENCH.md and OUT/throughput.png.",
+                       formatter_class=DefaultsHelp)
+    p.add_argument("--what", choices=["explore", "perception", "both"], default="both",
+                   help="which studies to time")
+    p.add_argument("--scenario", default="II", help="exploration scenario: I, II, III or a file")
+    p.add_argument("--fill", choices=["nearest", "prior"], default="nearest",
+                   help="reading of unvisited voxels of the exploration rows")
+    p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run")
+    p.add_argument("--batches", default="64,256,1024",
+                   help="exploration batch sizes (trials per compiled call), comma-separated")
+    p.add_argument("--kernels", default="fast,incremental",
+                   help="exploration kernels timed at every batch size: fast, incremental")
+    p.add_argument("--readings", default=None, metavar="NAMES", help="other readings timed as `hapjax explore` runs them (the generic "
                    "kernel), comma-separated (names or FILE.py:NAME), e.g. nearest-decay,examples/my_reading.py:knn3")
-    p.add_argument("--policies", default="", help="policies other than pi_tar timed the same way, comma-separated, "
+    p.add_argument("--policies", default=None, metavar="NAMES", help="policies other than pi_tar timed the same way, comma-separated, "
                    "e.g. greedy-uncertain,random-neighbour,edge-oracle")
-    p.add_argument("--reading-trials", type=int, default=4096, help="trials per timed run of each --readings row")
-    p.add_argument("--dense-trials", type=int, default=8, help="dense-kernel trials, one batch (0: skip)")
-    p.add_argument("--numpy-trials", type=int, default=3, help="NumPy-loop trials (0: skip)")
-    p.add_argument("--max-touches", type=int, default=100)
-    p.add_argument("--perception-trials", type=int, default=1_000_000)
-    p.add_argument("--chunks", default="16384,65536,262144", help="perception chunk sizes")
+    p.add_argument("--reading-trials", type=int, default=4096, metavar="N", help="trials per timed run of each --readings row")
+    p.add_argument("--dense-trials", type=int, default=8,
+                   help="trials of the dense reference kernel, one batch (the × dense column; 0: skip)")
+    p.add_argument("--numpy-trials", type=int, default=3,
+                   help="trials of the plain NumPy loop (the × NumPy column; 0: skip)")
+    p.add_argument("--max-touches", type=int, default=100, help="horizon of every exploration trial")
+    p.add_argument("--perception-trials", type=int, default=1_000_000,
+                   help="classified trials per timed perception run (5 samples each)")
+    p.add_argument("--chunks", default="16384,65536,262144",
+                   help="perception chunk sizes (trials per compiled call), comma-separated")
     p.add_argument("--repeats", type=int, default=3, help="timed repeats, interleaved (≥ 3; median reported)")
-    p.add_argument("--out", default="results/bench", help="folder of suite.csv (appended) and throughput.png")
+    p.add_argument("--out", default="results/bench", help="folder of suite.csv (appended), BENCH.md and throughput.png")
+    add_force(p, "the suite in --out (its suite.csv history too)")
+    on_interrupt(p, "nothing of this run was written: bench writes its rows once every one is timed; "
+                    "rerun the command")
     p.set_defaults(func=run)
+
+
+#: What `hapjax bench` writes in --out (and what --force may remove there).
+OWNED = ("suite.csv", "BENCH.md", "throughput.png")
 
 
 def run(args):
@@ -53,17 +75,18 @@ def run(args):
     bad = [k for k in kernels if k not in ("fast", "incremental")]
     if bad:
         raise HapjaxError(f"--kernels: {', '.join(bad)} not allowed (allowed: fast, incremental)")
-    from hapjax.engine.runner import check_out_folder
+    from hapjax.engine.runner import claim_folder
 
-    check_out_folder(args.out)
+    # every bench run into one folder is the same suite (its rows accumulate in suite.csv)
+    claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True)
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
     if args.what in ("explore", "both"):
         rows += bench.explore(args.scenario, args.fill, args.trials, _ints(args.batches), kernels,
                               args.dense_trials, args.numpy_trials, args.repeats, args.max_touches, progress=say,
-                              readings=[r.strip() for r in args.readings.split(",") if r.strip()],
+                              readings=[r.strip() for r in (args.readings or "").split(",") if r.strip()],
                               reading_trials=args.reading_trials,
-                              policies=[q.strip() for q in args.policies.split(",") if q.strip()])
+                              policies=[q.strip() for q in (args.policies or "").split(",") if q.strip()])
     if args.what in ("perception", "both"):
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))

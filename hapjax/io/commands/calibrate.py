@@ -2,13 +2,15 @@
 
 Runs `hapjax.studies.calibrate.fit_table(seed)` (a joint fit of the k=0 and k=4 confusion tables; see
 that module for the method) and `hapjax.studies.calibrate.write_table`. The shipped default table
-`hapjax/data/materials.yaml` is the output of ``hapjax calibrate --out hapjax/data/materials.yaml``.
+`hapjax/data/materials.yaml` is the output of ``hapjax calibrate --out hapjax/data/materials.yaml --force``.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+from hapjax.io.options import parse_seed
 
 
 def register(sub):
@@ -17,7 +19,9 @@ def register(sub):
     p.add_argument("--out", metavar="FILE", help="output table, .yaml or .yml (required)")
     p.add_argument("--seed", default="0", help="seed of the fit (default 0); same seed → same table")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.set_defaults(func=run)
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=run, interrupted="nothing was written: calibrate writes --out once the fit ends; "
+                                         "rerun the command")
 
 
 def run(args):
@@ -25,12 +29,7 @@ def run(args):
 
     if args.out is None:
         raise HapjaxError("--out is required (see `hapjax calibrate --help`)")
-    try:
-        seed = int(args.seed)
-    except ValueError:
-        raise HapjaxError(f"--seed={args.seed!r} is not an integer") from None
-    if not 0 <= seed < 2**32:
-        raise HapjaxError(f"--seed={seed} must be in 0..{2**32 - 1}")
+    seed = parse_seed(args.seed)
     out = Path(args.out)
     if out.suffix.lower() not in (".yaml", ".yml"):
         raise HapjaxError(f"--out={args.out!r}: unknown format {out.suffix!r} (allowed: .yaml, .yml)")
@@ -38,6 +37,8 @@ def run(args):
         raise HapjaxError(f"--out={args.out!r} is a folder, expected a file")
     if not out.parent.is_dir():
         raise HapjaxError(f"--out={args.out!r}: folder {str(out.parent)!r} does not exist")
+    if out.exists() and not args.force:
+        raise HapjaxError(f"--out={args.out!r} exists; use another --out, or --force to replace it")
 
     try:
         from hapjax.studies.calibrate import (  # heavy (optax, scipy): only when asked

@@ -101,10 +101,11 @@ def run(args):
                 u_sigma=float(params.u_sigma))
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
-    figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)")
+    figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)",
+                     names=table.names, trials=run_.n)
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(3.4, 5))
-    plot_path(ax, sc, run_.path[0], run_.l[0], title=f"Scenario {sc.name}, trial 0 ({label})")
+    fig, ax = plt.subplots(figsize=(3.4, 5.6))
+    plot_path(ax, sc, run_.path[0], run_.l[0], title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
     fig.tight_layout()
     fig.savefig(out / "path_trial0.png", dpi=150)
     plt.close(fig)

@@ -26,6 +26,23 @@ METRICS = {"explore": [("gamma_per_l", "Γ/l (cm)"), ("l", "l (touches)"),
                        ("covered", "covered rate")],
            "confusion": [("rate", "recognition rate")]}
 _PNG = {"Software": "hapjax"}   # fixed metadata: the figure bytes depend on the data only
+#: What each metric is, for the caption under a sweep's figure (the README's glossary says the same).
+GLOSSARY = {"explore": "Γ/l: mean distance of a touch from the benchmark path (the voxels on the edge), cm; "
+                       "l: touches per trial (at most max touches); covered rate: the fraction of trials that "
+                       "stopped with the edge covered (stop coverage of its voxels within 1 voxel of a touch)",
+            "confusion": "recognition rate: the fraction of trials whose decision is the true material, "
+                         "over all materials"}
+
+
+def _natural_ylim(ax, metric: str, plan) -> None:
+    """Show a metric's natural range: rates 0–1, l 0–its horizon, Γ/l from 0 (honest axes: a
+    difference of 0.15 touch never fills the panel)."""
+    if metric in ("covered", "rate"):
+        ax.set_ylim(-0.02, 1.02)
+    elif metric == "l":
+        ax.set_ylim(0, 1.04 * max(plan.horizon, ax.get_ylim()[1]))
+    else:
+        ax.set_ylim(0, max(ax.get_ylim()[1], 1e-9))
 
 
 def _stat(row: dict, metric: str):
@@ -76,6 +93,13 @@ def plot_sweep(plan, rows: list[dict], out: Path) -> Path | None:
     return None
 
 
+def _caption(fig, plan) -> None:
+    import textwrap
+
+    text = "\n".join(textwrap.wrap(GLOSSARY[plan.spec.study], int(fig.get_figwidth() * 16)))
+    fig.supxlabel(text, fontsize=6.5, ha="center")
+
+
 def _groups(rows, names):
     out: dict = {}
     for r in rows:
@@ -97,6 +121,8 @@ def _line(plan, rows, x, series, out, categorical: bool) -> Path:
             if np.isfinite(lo).any():
                 ax.fill_between(xv, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
             ax.set_ylabel(ylabel)
+    for ax, (m, _) in zip(axes[0], metrics):
+        _natural_ylim(ax, m, plan)
     for ax in axes[0]:
         ax.set_xlabel(LABELS.get(x, x))
         if categorical:
@@ -105,6 +131,7 @@ def _line(plan, rows, x, series, out, categorical: bool) -> Path:
     if series:
         axes[0][-1].legend(fontsize=7, frameon=False, loc="center left", bbox_to_anchor=(1.02, 0.5))
     fig.suptitle(f"{plan.spec.study}: mean with 95 % interval, {_trials(plan)}", fontsize=9)
+    _caption(fig, plan)
     path = Path(out) / "line.png"
     fig.savefig(path, dpi=110, metadata=_PNG)
     plt.close(fig)
@@ -145,6 +172,7 @@ def _heatmap(plan, rows, y, x, series, out) -> Path:
         ax.axis("off")
     fig.colorbar(im, ax=axes, shrink=0.8, label=label)
     fig.suptitle(f"{plan.spec.study}: mean {label}, {_trials(plan)}", fontsize=9)
+    _caption(fig, plan)
     path = Path(out) / "heatmap.png"
     fig.savefig(path, dpi=110, metadata=_PNG)
     plt.close(fig)

@@ -248,16 +248,23 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
 
 
 
-def list_params() -> str:
-    """The table printed by `hapjax sweep --list-params`."""
-    rows = [("name", "default", "allowed", "studies", "kind", "meaning")]
+def list_params(width: int = 100) -> str:
+    """The list printed by `hapjax sweep --list-params`: per parameter a line of name, kind,
+    studies and default, then its meaning and allowed values indented, wrapped to `width`."""
+    import textwrap
+
+    rows = []
     for n, p in PARAMS.items():
         d = p.default
         if "confusion" in p.studies and n in STUDY_DEFAULTS["confusion"]:
             d = f"{p.default} (confusion: {STUDY_DEFAULTS['confusion'][n]})"
-        kind = "static" if not p.traced else "traced"
-        rows.append((n, str(d), p.allowed(), ",".join(p.studies), kind, p.doc))
-    w = [max(len(r[i]) for r in rows) for i in range(5)]
-    lines = ["  ".join(r[i].ljust(w[i]) for i in range(5)) + "  " + r[5] for r in rows]
+        rows.append((n, "static" if not p.traced else "traced", ",".join(p.studies), f"default {d}",
+                     p.doc, p.allowed()))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = ["traced parameters sweep without recompiling; each static value compiles its own kernel", ""]
+    for r in rows:
+        lines.append("  ".join(r[i].ljust(w[i]) for i in range(3)) + "  " + r[3])
+        for text in (r[4], f"allowed: {r[5]}"):
+            lines += textwrap.wrap(text, width, initial_indent="    ", subsequent_indent="      ")
     return "\n".join(x.rstrip() for x in lines) + "\n"
 
