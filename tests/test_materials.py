@@ -161,16 +161,24 @@ def test_csv_and_yaml_round_trip(tmp_path, capsys):
         for t in (a, b, c):
             assert np.array_equal(np.asarray(getattr(t, k)), want), k  # bit-exact float32
     assert a.names == b.names == c.names == MATERIAL_NAMES
-    # `hapjax materials` on the CSV prints the same CSV
+    # `hapjax materials` on the CSV prints the same CSV, numbered, and that reads back too
     rc, out, err = run_cli(["materials", "--materials", str(csv_path)], capsys)
-    assert rc == 0 and err == "" and out == csv_path.read_text()
+    assert rc == 0 and err == "" and out == a.to_csv(numbered=True)
+    assert [ln.split(",", 1)[1] for ln in out.splitlines()] == csv_path.read_text().splitlines()
+    (tmp_path / "n.csv").write_text(out)
+    assert load_table(tmp_path / "n.csv").names == a.names
+    (tmp_path / "bad.csv").write_text(out.replace("M2,", "M7,"))
+    rc, _, err = run_cli(["materials", "--materials", str(tmp_path / "bad.csv")], capsys)
+    assert rc == 2 and "expected 'M2'" in err
 
 
 def test_materials_command_prints_the_default_table(capsys):
     rc, out, err = run_cli(["materials"], capsys)
     assert rc == 0 and err == ""
     lines = out.strip().splitlines()
-    assert lines[0] == "name,mu_E,sigma_E,mu_C,sigma_C"
+    assert lines[0] == "material,name,mu_E,sigma_E,mu_C,sigma_C"
+    assert [ln.split(",")[0] for ln in lines[1:]] == [f"M{i}" for i in range(1, 11)]   # M8 is silicone
+    lines = [ln.split(",", 1)[1] for ln in lines]
     assert [ln.split(",")[0] for ln in lines[1:]] == list(MATERIAL_NAMES)
     t = default_table()
     for i, ln in enumerate(lines[1:]):

@@ -53,13 +53,15 @@ class MaterialTable:
     def as_numpy(self) -> dict:
         return {k: np.asarray(getattr(self, k), dtype=np.float64) for k in NUMERIC}
 
-    def to_csv(self) -> str:
+    def to_csv(self, numbered: bool = False) -> str:
+        """The table as CSV, `name,mu_E,sigma_E,mu_C,sigma_C`; `numbered` puts the material's
+        number first (`material`: M1, M2, ...; the CSV reader accepts and checks it)."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(COLUMNS)
+        w.writerow((NUMBER_COLUMN,) * numbered + COLUMNS)
         arr = {k: np.asarray(getattr(self, k), np.float32) for k in NUMERIC}
         for i, name in enumerate(self.names):
-            w.writerow([name] + [str(arr[k][i]) for k in NUMERIC])  # shortest float32 repr
+            w.writerow([f"M{i + 1}"] * numbered + [name] + [str(arr[k][i]) for k in NUMERIC])  # shortest float32
         return buf.getvalue()
 
     def index(self, name: str) -> int:
@@ -135,12 +137,22 @@ def make_table(rows: list[dict], expected_n: int | None = None, source: str = "t
     return MaterialTable(**{k: jnp.asarray(v, jnp.float32) for k, v in vals.items()}, names=tuple(names))
 
 
+#: The optional first column of a CSV table: the material's number, M1 ... MN in row order.
+NUMBER_COLUMN = "material"
+
+
 def _rows_from_csv(text: str, source: str) -> list[dict]:
     reader = csv.reader(io.StringIO(text))
     lines = [r for r in reader if r and any(c.strip() for c in r)]
     if not lines:
         raise HapjaxError(f"{source}: empty table")
     header = [h.strip() for h in lines[0]]
+    if header and header[0] == NUMBER_COLUMN:
+        for j, r in enumerate(lines[1:]):
+            if r[0].strip() != f"M{j + 1}":
+                raise HapjaxError(f"{source}: line {j + 2}: material {r[0].strip()!r}, expected 'M{j + 1}' "
+                                  "(rows in material order)")
+        header, lines = header[1:], [r[1:] for r in lines]
     missing = [c for c in COLUMNS if c not in header]
     extra = [h for h in header if h not in COLUMNS]
     if missing:

@@ -215,6 +215,14 @@ def parse_triple(raw, what: str):
 
 def _scenario_from_npy(p: Path, table: MaterialTable, start, task) -> Scenario:
     try:
+        with open(p, "rb") as f:
+            magic = f.read(6)
+    except OSError as e:
+        raise HapjaxError(f"scenario {str(p)!r}: cannot be read ({e.strerror or e})") from None
+    if magic != b"\x93NUMPY":
+        raise HapjaxError(f"scenario {str(p)!r} is not a NumPy .npy file (no .npy header); "
+                          "write the integer map with numpy.save")
+    try:
         arr = np.load(p, allow_pickle=False)
     except (OSError, ValueError) as e:
         raise HapjaxError(f"scenario {str(p)!r}: cannot be read as .npy ({e})") from None

@@ -97,6 +97,9 @@ def parse_values(name: str, raw, study: str) -> tuple:
         if num < 1 or str(num) != parts[2].strip():
             raise HapjaxError(f"{name}={raw!r}: num={parts[2]!r} in start:stop:num must be an "
                               "integer ≥ 1")
+        if float(stop) < float(start):
+            raise HapjaxError(f"{name}={raw!r}: a range start:stop:num goes up from start to stop, and "
+                              f"{stop!r} < {start!r}; swap them, or list the values")
         grid = np.linspace(float(start), float(stop), num)
         items = [int(round(v)) for v in grid] if p.kind == "int" else [_tidy(v) for v in grid]
     elif isinstance(raw, str):
