@@ -6,6 +6,7 @@ Reimplements Martins, Ferreira & Dias (IROS 2014). The public API is importable 
     run = hapjax.simulate("II", trials=1000)             # exploration trials (Table II)
     table = hapjax.load_table()                          # the shipped, fitted material table
     counts = hapjax.confusion_counts(table, 400)          # Table I
+    res = hapjax.sweep("explore", 20, {"noise": [0, 0.5, 1]})   # a sweep; res.frame() a DataFrame
     hapjax.reproduce("results")                           # every published result
 
 Packages: `model` (the paper's equations: perception π_per, target π_tar, readings, policies,
@@ -24,7 +25,8 @@ _EXPORTS = {
     "HapjaxError": "hapjax.errors",
     "run_batch": "hapjax.engine.kernels", "trial_keys": "hapjax.engine.kernels",
     "confusion_counts": "hapjax.studies.confusion",
-    "reproduce": "hapjax.studies.reproduce", "ReproduceConfig": "hapjax.studies.reproduce",
+    "reproduce": "hapjax.io.api", "ReproduceConfig": "hapjax.studies.reproduce",
+    "sweep": "hapjax.io.api", "SweepResults": "hapjax.io.api",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

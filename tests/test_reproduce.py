@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from hapjax.studies.reproduce import ReproduceConfig, reproduce
+from hapjax.io.api import reproduce
+from hapjax.studies.reproduce import ReproduceConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "results" / "data"

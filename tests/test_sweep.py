@@ -20,6 +20,7 @@ from hapjax.engine import classify
 from hapjax.engine import kernels as explore
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
+from hapjax.io.draw import DRAW
 from hapjax.model.params import PARAMS
 from hapjax.studies import sweep
 
@@ -239,7 +240,7 @@ def _small(chunk, out):
     # horizon 12 and a chunk shape of 4 on two devices: the same compile as the fuzz test
     spec = sweep.make_spec("explore", 5, [("noise", "0,0.6"), ("max_touches", "7,12")],
                            scenarios=["I", "III"])
-    return sweep.run_sweep(spec, out, chunk=chunk, quiet=True)
+    return sweep.run_sweep(spec, out, chunk=chunk, quiet=True, draw=DRAW)
 
 
 def test_results_identical_for_any_chunk(tmp_path):

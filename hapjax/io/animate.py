@@ -1,41 +1,14 @@
 """Touch-by-touch animation of one trial: perceived material map, S, U, I and the score.
 
 What the paper's online videos showed. The maps are recomputed from the trial's trace with the
-dense reference (`explore.dense_maps`), so the animation also shows what the engine maximised.
+dense reference (`hapjax.studies.replay.replay_maps`), so the animation also shows what the engine maximised.
 """
 
 from __future__ import annotations
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from hapjax.engine.kernels import dense_maps, flat_index
-from hapjax.model import perception as per
-
-
-def replay_maps(table, scenario, params, config, path_xyz, e, c, l):
-    """Per touch j < l: (I, U, Ω_fill, S, score, perceived MAP material) after touch j, as (l, X, Y, Z).
-
-    Perceived material is −1 where unvisited.
-    """
-    shape = scenario.shape
-    V = int(np.prod(shape))
-    flat = np.asarray(flat_index(jnp.asarray(path_xyz[:l]), shape))
-
-    def step(carry, inp):
-        loglik, vt = carry
-        v, ee, cc, j = inp
-        loglik = loglik.at[v].add(per.log_likelihood(table, ee, cc))
-        vt = vt.at[v].min(j)
-        I, U, Om, S, score = dense_maps(table, scenario, params, loglik, vt, v, config)
-        mat = jnp.where(vt < jnp.iinfo(jnp.int32).max, jnp.argmax(loglik, axis=1), -1)
-        return (loglik, vt), (I, U, Om, S, score, mat)
-
-    init = (jnp.zeros((V, table.n), jnp.float32), jnp.full((V,), jnp.iinfo(jnp.int32).max, jnp.int32))
-    xs = (jnp.asarray(flat), jnp.asarray(e[:l]), jnp.asarray(c[:l]), jnp.arange(l, dtype=jnp.int32))
-    _, outs = jax.jit(lambda i, x: jax.lax.scan(step, i, x))(init, xs)
-    return [np.asarray(o).reshape((l,) + shape) for o in outs]
+from hapjax.studies.replay import replay_maps  # noqa: F401 - the maps each frame draws
 
 
 def animate_trial(table, scenario, params, config, path_xyz, e, c, l, out_path, fps=6, max_frames=120):

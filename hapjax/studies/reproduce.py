@@ -83,6 +83,9 @@ def _atomic_write(path: Path, text: str):
 
 
 def _save_fig(fn, path: Path, *args, **kw):
+    """Draw one figure with `fn` (a method of the io layer's drawer; None: data only) atomically."""
+    if fn is None:
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
     fn(*args, path=tmp, **kw)
@@ -96,18 +99,16 @@ def _csv(rows: list[list]) -> str:
 # ------------------------------------------------------------------------------------ stages
 
 
-def stage_materials(cfg, out: Path, table, log) -> dict:
-    from hapjax.io.plots.perception import plot_gaussians
+def stage_materials(cfg, out: Path, table, log, draw) -> dict:
     from hapjax.model.materials import default_table_metadata
 
     _atomic_write(out / "materials.csv", table.to_csv())
     meta = default_table_metadata()
-    _save_fig(plot_gaussians, out / "figures" / "fig5_gaussians.png", table)
+    _save_fig(draw and draw.gaussians, out / "figures" / "fig5_gaussians.png", table)
     return {"provenance": meta}
 
 
-def stage_confusion(cfg, out: Path, table, log) -> dict:
-    from hapjax.io.plots.perception import plot_confusion_pair
+def stage_confusion(cfg, out: Path, table, log, draw) -> dict:
     from hapjax.studies.calibrate import recognition
     from hapjax.studies.confusion import (
         confusion_counts,
@@ -128,7 +129,7 @@ def stage_confusion(cfg, out: Path, table, log) -> dict:
                                       per_material=(np.diag(counts[j]) / trials).tolist())
             if tag == "table":
                 _atomic_write(out / "confusion" / f"confusion_k{k}.csv", format_confusion_csv(counts[j]))
-                _save_fig(plot_confusion_pair, out / "figures" / f"table1_k{k}.png", counts[j], paper[j],
+                _save_fig(draw and draw.confusion_pair, out / "figures" / f"table1_k{k}.png", counts[j], paper[j],
                           f"Table I, {1 if k == 0 else 5} sample{'s' if k else ''} (k={k}), λ=0.5")
     res["paper"] = {f"k{k}": dict(recognition=recognition(paper[j])) for j, k in enumerate((0, 4))}
     rows = [["samples", "trials", "mean_row_tv", "recognition", "paper_recognition"]]
@@ -140,8 +141,7 @@ def stage_confusion(cfg, out: Path, table, log) -> dict:
     return res
 
 
-def stage_noise(cfg, out: Path, table, log) -> dict:
-    from hapjax.io.plots.perception import plot_noise_bars
+def stage_noise(cfg, out: Path, table, log, draw) -> dict:
     from hapjax.studies.confusion import confusion_counts, wilson_interval
 
     counts = np.asarray(confusion_counts(table, cfg.noise_trials, samples=(1, 5), noises=cfg.noise_levels,
@@ -157,15 +157,12 @@ def stage_noise(cfg, out: Path, table, log) -> dict:
             rows.append([lam, s, f"{rate:.4f}", f"{lo:.4f}", f"{hi:.4f}"])
             res["rows"].append(dict(noise=lam, samples=s, recognition=rate, ci=[lo, hi]))
     _atomic_write(out / "noise" / "recognition.csv", _csv(rows))
-    _save_fig(plot_noise_bars, out / "figures" / "fig6_noise.png", counts, cfg.noise_levels, (1, 5),
+    _save_fig(draw and draw.noise_bars, out / "figures" / "fig6_noise.png", counts, cfg.noise_levels, (1, 5),
               cfg.noise_trials)
     return res
 
 
-def stage_explore(cfg, out: Path, table, log) -> dict:
-    import matplotlib.pyplot as plt
-
-    from hapjax.io.plots.explore import figure_scenarios
+def stage_explore(cfg, out: Path, table, log, draw) -> dict:
     from hapjax.studies.simulate import PAPER_MEANS, simulate, table2_rows
 
     res = {}
@@ -190,25 +187,24 @@ def stage_explore(cfg, out: Path, table, log) -> dict:
             if fill == cfg.default_fill:
                 np.savez_compressed(out / "explore" / fill / name / "trial0.npz", path=run.path[0], e=run.e[0],
                                     c=run.c[0], l=run.l[0])
-        _save_fig(figure_scenarios, out / "figures" / f"fig7_scenarios_{fill}.png", scs, counts=counts,
+        _save_fig(draw and draw.scenarios, out / "figures" / f"fig7_scenarios_{fill}.png", scs, counts=counts,
                   fill_label=f"({fill}, {cfg.explore_trials} trials)", names=table.names,
                   trials=cfg.explore_trials)
-        plt.close("all")
     return res
 
 
-def stage_figures(cfg, out: Path, table, log) -> dict:
-    from hapjax.io.plots.model import plot_model
+def stage_figures(cfg, out: Path, table, log, draw) -> dict:
     from hapjax.model.params import ExploreParams
 
-    _save_fig(plot_model, out / "figures" / "fig8_model.png", ExploreParams())
+    _save_fig(draw and draw.model, out / "figures" / "fig8_model.png", ExploreParams())
     return {}
 
 
-def stage_animation(cfg, out: Path, table, log) -> dict:
+def stage_animation(cfg, out: Path, table, log, draw) -> dict:
     if not cfg.animate:
         return {"skipped": "quick run"}
-    from hapjax.io.animate import animate_trial
+    if draw is None:
+        return {"skipped": "data only"}
     from hapjax.model.params import ExploreConfig, ExploreParams
     from hapjax.model.scenarios import load_scenario
 
@@ -218,21 +214,20 @@ def stage_animation(cfg, out: Path, table, log) -> dict:
         sc = load_scenario(name, table)
         path = out / "figures" / f"animation_{name}.gif"
         tmp = path.with_name(path.stem + ".tmp.gif")
-        animate_trial(table, sc, ExploreParams().as_arrays(), ExploreConfig(fill=cfg.default_fill),
+        draw.animation(table, sc, ExploreParams().as_arrays(), ExploreConfig(fill=cfg.default_fill),
                       z["path"], z["e"], z["c"], int(z["l"]), tmp)
         os.replace(tmp, path)
         files.append(path.name)
     return {"files": files}
 
 
-def stage_ladder(cfg, out: Path, table, log) -> dict:
+def stage_ladder(cfg, out: Path, table, log, draw) -> dict:
     """The ladder behind Table II's l: trial 0 of Scenario I under `nearest`, replayed with the
     dense reference; how often the next touch crosses the edge to the voxel of highest S, and
     the S map at the first such step after the path has settled on the edge (figure)."""
-    from hapjax.io.animate import replay_maps
-    from hapjax.io.plots.readings import plot_ladder
     from hapjax.model.params import ExploreConfig, ExploreParams
     from hapjax.model.scenarios import load_scenario
+    from hapjax.studies.replay import replay_maps
 
     sc = load_scenario("I", table)
     z = np.load(out / "explore" / "nearest" / "I" / "trial0.npz")
@@ -255,7 +250,7 @@ def stage_ladder(cfg, out: Path, table, log) -> dict:
            "edge_columns": int(len({int(p[0]) for p in path[:l]})), "figure_touch": first}
     if first is not None:
         edge = m[:, :, 0] == int(np.asarray(sc.task)[0])
-        _save_fig(plot_ladder, out / "figures" / "ladder_S.png", S[first][:, :, 0], Om[first][:, :, 0],
+        _save_fig(draw and draw.ladder, out / "figures" / "ladder_S.png", S[first][:, :, 0], Om[first][:, :, 0],
                   path[:first + 1, :2], path[first + 1, :2], edge,
                   title=f"Scenario I, nearest, trial 0 after touch {first} (dashed: the true edge)\nnext target: "
                         f"the untouched voxel across the edge, S = {S[first][tuple(path[first + 1])]:.2f}, "
@@ -286,8 +281,11 @@ OWNED = ("REPORT.md", "materials.csv", "provenance.json", "confusion", "noise", 
 
 
 def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, quiet: bool = False,
-              force: bool = False) -> dict:
+              force: bool = False, draw=None) -> dict:
     """Run every stage (resuming finished ones) and write REPORT.md under `out`.
+
+    `draw` draws the figures and writes REPORT.md (`hapjax.io.draw.DRAW`, which `hapjax.reproduce`
+    and the CLI pass); None writes the data only.
 
     A folder holding a reproduction of another configuration (or one from before the folder kept
     its run record) is refused unless `force`, which removes the files of the earlier run.
@@ -296,7 +294,6 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
       {stage: its JSON result}.
     """
     from hapjax.engine.runner import claim_folder
-    from hapjax.io import report
     from hapjax.model.materials import load_table
 
     cfg = cfg or ReproduceConfig()
@@ -307,7 +304,7 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
     results, times = {}, {}
     for i, (name, fn) in enumerate(STAGES):
         marker = out / ".stages" / f"{name}.json"
-        h = cfg.stage_hash(name)
+        h = cfg.stage_hash(name) + ("" if draw is not None else "-data")
         if marker.exists():
             done = json.loads(marker.read_text())
             if done.get("hash") == h:
@@ -317,13 +314,14 @@ def reproduce(out: str | Path = "results", cfg: ReproduceConfig | None = None, q
                 continue
         log(f"[{i + 1}/{len(STAGES)}] {name} …")
         t0 = time.time()
-        res = fn(cfg, out, table, log)
+        res = fn(cfg, out, table, log, draw)
         times[name] = round(time.time() - t0, 2)
         results[name] = res
         _atomic_write(out / "data" / f"{name}.json", json.dumps(res, indent=1, sort_keys=True) + "\n")
         _atomic_write(marker, json.dumps({"hash": h, "result": res, "seconds": times[name]}) + "\n")
         log(f"    {name}: {times[name]:.1f} s")
-    _atomic_write(out / "REPORT.md", report.render(cfg, results, out))
+    if draw is not None:
+        _atomic_write(out / "REPORT.md", draw.report(cfg, results, out))
     _atomic_write(out / "provenance.json", json.dumps(_provenance(cfg, times), indent=1) + "\n")
     log(f"wrote {out}/REPORT.md")
     return results

@@ -280,8 +280,9 @@ def design_rows(m: GlobalMethod, X: np.ndarray, fixed: dict) -> tuple[list[str],
     return names, [tuple(float(v) for v in x) + consts for x in X]
 
 
-def finish(m: GlobalMethod, plan, out, plot: bool = True) -> tuple[list, list]:
-    """After the sweep of a global study: design.csv, indices CSVs and the figure in `out`."""
+def finish(m: GlobalMethod, plan, out, plot: bool = True, draw=None) -> tuple[list, list]:
+    """After the sweep of a global study: design.csv, indices CSVs and (`plot` and a `draw`er
+    from the io layer given) the figure in `out`."""
     from hapjax.studies.sweep.design import DESIGN_FILE, write_design
 
     out = Path(out)
@@ -292,9 +293,7 @@ def finish(m: GlobalMethod, plan, out, plot: bool = True) -> tuple[list, list]:
         results = list(csv.DictReader(f))
     Ys = responses(m, results, plan.scenario_names if plan.spec.study == "explore" else [])
     idx, s2 = write_indices(m, X, Ys, out)
-    if plot:
-        from hapjax.io.plots.sensitivity import plot_indices
-
-        plot_indices(m, idx, out / FIGURE, title=f"{m.method}: N = {m.base_samples}, "
+    if plot and draw is not None:
+        draw.sensitivity(m, idx, out / FIGURE, title=f"{m.method}: N = {m.base_samples}, "
                      f"{len(rows)} settings × {plan.spec.trials} trials")
     return idx, s2

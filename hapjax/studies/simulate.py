@@ -74,6 +74,15 @@ class ExploreRun:
         out["trials"] = self.n
         return out
 
+    def to_frame(self):
+        """The trials as a pandas DataFrame: one row per trial, `scenario, trial, l, gamma,
+        gamma_per_l, covered` (the columns of trials.csv, at full precision)."""
+        import pandas as pd
+
+        return pd.DataFrame({"scenario": [self.scenario.name] * self.n, "trial": self.trial_ids.astype(np.int64),
+                             "l": self.l.astype(np.int64), "gamma": self.gamma, "gamma_per_l": self.gamma_per_l,
+                             "covered": self.covered.astype(bool)})
+
     def trials_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")

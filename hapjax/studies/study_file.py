@@ -238,8 +238,10 @@ def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinato
 
 
 def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
-              coordinator=None, num_processes=None, process_id=None) -> Path:
+              coordinator=None, num_processes=None, process_id=None, draw=None) -> Path:
     """Validate, run (or resume) every sub-study of a study file; returns the study folder.
+
+    `draw`: the io layer's drawer for the figures (`hapjax.io.draw.DRAW`; None: data only).
 
     `coordinator`, `num_processes`, `process_id`: split every sub-study's chunks over several
     JAX processes (all three or none; see `hapjax.studies.sweep.run_sweep`)."""
@@ -254,15 +256,13 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
     walls = {}
     for sub, plan, store in runs:
         t1 = time.time()
-        execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name)
+        execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name, draw=draw)
         if sub.method is not None and store.process_index == 0:
             from hapjax.studies.sensitivity import finish
 
-            finish(sub.method, plan, store.out, plot="plot" in plan.spec.outputs)
-        if sub.figure == "paper_table2" and store.process_index == 0:
-            from hapjax.io.plots.readings import plot_against_paper
-
-            plot_against_paper(store.out / "results.csv", store.out / "l_vs_gamma_per_l.png")
+            finish(sub.method, plan, store.out, plot="plot" in plan.spec.outputs, draw=draw)
+        if sub.figure == "paper_table2" and store.process_index == 0 and draw is not None:
+            draw.readings_vs_paper(store.out / "results.csv", store.out / "l_vs_gamma_per_l.png")
         walls[sub.name] = round(time.time() - t1, 3)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(

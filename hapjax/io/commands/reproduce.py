@@ -18,9 +18,10 @@ def register(sub):
 
 
 def run(args):
+    from hapjax.io.draw import DRAW
     from hapjax.studies.reproduce import ReproduceConfig, reproduce
 
     seed = parse_seed(args.seed)
     cfg = ReproduceConfig.quick(seed) if args.quick else ReproduceConfig(seed=seed)
-    reproduce(args.out, cfg, quiet=args.quiet, force=args.force)
+    reproduce(args.out, cfg, quiet=args.quiet, force=args.force, draw=DRAW)
     return 0

@@ -23,11 +23,21 @@ def register(sub):
 
 
 def run(args):
+    from hapjax.io.draw import DRAW
     from hapjax.studies.study_file import run_study
 
     out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite,
                     coordinator=args.coordinator, num_processes=args.num_processes,
-                    process_id=args.process_id)
+                    process_id=args.process_id, draw=DRAW)
+    from hapjax.engine.processes import process_info
+    from hapjax.io.tables import results_table
+
+    if process_info()[0] == 0:
+        from hapjax.studies.study_file import load_study
+
+        for sub in load_study(args.file).subs:          # in the file's order
+            if (out / sub.name / "results.csv").exists():
+                sys.stdout.write(results_table(out / sub.name / "results.csv", limit=8))
     if not args.quiet:
         sys.stderr.write(f"hapjax: study {args.file} -> {out}\n")
     return 0

@@ -83,7 +83,13 @@ def run(args):
                      materials=args.materials, seed=args.seed, design=args.design)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],
                                 num_processes=procs[1], process_id=procs[2])
-    out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")
+    from hapjax.io.draw import DRAW
+
+    out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep", draw=DRAW)
+    if store.process_index == 0:
+        from hapjax.io.tables import results_table
+
+        sys.stdout.write(results_table(out / "results.csv"))
     if not args.quiet and store.process_index == 0:
         sys.stderr.write(f"hapjax: {plan.n_settings} settings × {spec.trials} trials -> {out}\n")
     return 0

@@ -133,9 +133,10 @@ def prepare_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, overw
 
 
 def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
-            desc: str | None = None) -> Path:
+            desc: str | None = None, draw=None) -> Path:
     """Run this process's pending chunks, then (process 0, once all are done) write results,
-    trials, plots and provenance; every process returns once the outputs are written."""
+    trials, the figure (`draw.sweep`, when `draw` is given: `hapjax.io.draw.DRAW`) and
+    provenance; every process returns once the outputs are written."""
     from hapjax.engine import runner
 
     t0 = time.time()
@@ -146,10 +147,8 @@ def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
     out = store.out
     if store.process_index == 0:
         rows = write_outputs(plan, store, out)
-        if "plot" in plan.spec.outputs:
-            from hapjax.io.plots.sweep import plot_sweep
-
-            plot_sweep(plan, rows, out)
+        if draw is not None and "plot" in plan.spec.outputs:
+            draw.sweep(plan, rows, out)
         runner.write_provenance(out, runner.provenance(
             store.hash, plan.spec.seed, time.time() - t0,
             {"chunk": plan.chunk, "chunk_shape": plan.pad, "chunks": len(plan.chunks),
@@ -162,14 +161,16 @@ def execute(plan: Plan, store, overwrite: bool = False, quiet: bool = False,
 def run_sweep(spec: SweepSpec, out, chunk: int | None = DEFAULT_CHUNK, quiet: bool = False,
               overwrite: bool = False, n_devices: int | None = None, *,
               coordinator: str | None = None, num_processes: int | None = None,
-              process_id: int | None = None) -> Path:
+              process_id: int | None = None, draw=None) -> Path:
     """Validate, run (or resume) and write one sweep into folder `out`, each chunk sharded over
     `n_devices` local devices (default: all; the files do not depend on it).
 
     With `coordinator="HOST:PORT"`, `num_processes=P`, `process_id=k` (all three or none; call
     it once in each of the P processes, before this process uses JAX) the chunks are split over
     the processes, i % P == k, and process 0 writes the outputs: the same files as one process.
+    `draw`: the io layer's drawer for line.png / heatmap.png (`hapjax.sweep` passes it; None:
+    data only).
     """
     plan, store = prepare_sweep(spec, out, chunk, overwrite, n_devices, coordinator=coordinator,
                                 num_processes=num_processes, process_id=process_id)
-    return execute(plan, store, overwrite=overwrite, quiet=quiet)
+    return execute(plan, store, overwrite=overwrite, quiet=quiet, draw=draw)

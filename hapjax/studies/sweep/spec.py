@@ -193,7 +193,7 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     """Validate every field of a sweep and build its spec.
 
     Args:
-      sets: (name, raw values) pairs, e.g. from `--set NAME=...` or a YAML mapping.
+      sets: (name, raw values) pairs, e.g. from `--set NAME=...`, or a mapping name -> values.
       scenarios: list of scenario specs (explore; default ['I']); must be None for confusion.
       design: instead of `sets`, an explicit list of settings: a CSV file (a header of names,
         one row per setting), a mapping name -> column of values, or (names, rows)
@@ -205,7 +205,14 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     trials = check_int("trials", trials, 1)
     seed = check_int("seed", seed, 0, MAX_SEED)
     axes, seen = [], set()
+    if isinstance(sets, dict):
+        sets = list(sets.items())
+    elif isinstance(sets, (str, bytes)) or not hasattr(sets, "__iter__"):
+        raise HapjaxError(f"sets={sets!r} must be a mapping name -> values or (name, values) pairs")
     sets = list(sets)
+    for item in sets:
+        if not (isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str)):
+            raise HapjaxError(f"sets: {item!r} is not a (name, values) pair (or pass a mapping name -> values)")
     if design is not None and sets:
         raise HapjaxError("--design and --set exclude each other (put every varied parameter "
                           "in the design's columns)")
