@@ -158,6 +158,11 @@ def render(cfg, results: dict, out_dir=None) -> str:
              "Values: [`materials.csv`](materials.csv); figure: [Fig. 5 analogue](figures/fig5_gaussians.png).\n")
     prov = mat.get("provenance") or {}
     fit = prov.get("fit") if isinstance(prov, dict) else None
+    free = fit.get("not_constrained") if isinstance(fit, dict) else None
+    if isinstance(free, dict) and free.get("materials"):
+        L.append(f"What Table I does not pin down: {', '.join(free['materials'])} are {free.get('why', '')}. "
+                 "Their values here are one of many that fit equally well; read results that depend on "
+                 "them (Scenario II's silicone, for one) with that in mind.\n")
     if fit:
         L.append("How it was made:\n")
         L.append("```")

@@ -431,6 +431,33 @@ def _plain(x):
     return x
 
 
+#: A material recognised in at least this many of the paper's 400 trials after 5 samples is one
+#: Table I hardly constrains (`not_constrained`).
+NEARLY_PERFECT = 399
+
+
+def not_constrained(min_correct: int = NEARLY_PERFECT) -> dict:
+    """The directions of the table that the paper's two confusion tables leave (nearly) free.
+
+    A material that is (almost) never confused after 5 samples gives rows of Table I that only
+    say its Gaussians overlap the others' little: they bound its σ from above and leave its μ
+    free along the feature that already separates it. Fits of the same residual differ there:
+    the seed-0 refit against the table shipped before it (mean row TV 0.0411 / 0.0079 both) moved
+    silicone σ_C 9.4 → 15.1, feather σ_C, μ_C and σ_E by 31, 21 and 12 %, damp sponge σ_E by
+    17 % and silicone μ_C by 8 %, every other parameter by under 8 %.
+
+    Returns:
+      {'materials': ['M8 silicone', ...], 'why': one sentence}, recorded with the fitted table.
+    """
+    diag = np.diag(paper_confusion(K_SAMPLES))
+    mats = [f"M{i + 1} {MATERIAL_NAMES[i]}" for i in range(len(diag)) if diag[i] >= min_correct]
+    return {"materials": mats,
+            "why": (f"recognised in at least {min_correct} of 400 trials after {K_SAMPLES} samples, so Table I "
+                    "bounds only how far their Gaussians overlap the others': their sigma_E and sigma_C "
+                    "(from above) and their mu along the feature that already separates them are free "
+                    "within that bound, and fits of equal residual differ there")}
+
+
 def write_table(table: MaterialTable, info: dict, path: str | Path) -> None:
     """Write `table` and its provenance as YAML readable by `hapjax.model.materials.load_table`.
 
@@ -440,7 +467,8 @@ def write_table(table: MaterialTable, info: dict, path: str | Path) -> None:
 
     Args:
       table: the table to store.
-      info: provenance from `fit_table` (any YAML-representable mapping).
+      info: provenance from `fit_table` (any YAML-representable mapping); `not_constrained()`
+        is added as `fit.not_constrained`.
       path: output file (.yaml).
     """
     import yaml
@@ -449,6 +477,7 @@ def write_table(table: MaterialTable, info: dict, path: str | Path) -> None:
     materials = [{"name": name, **{k: _f32(arr[k][i]) for k in NUMERIC}}
                  for i, name in enumerate(table.names)]
     fit = _plain({k: v for k, v in info.items() if k != "wall_time_s"})
+    fit.setdefault("not_constrained", not_constrained())
     doc = {
         "description": ("Material model of Martins, Ferreira & Dias (IROS 2014), estimated by "
                         "hapjax.studies.calibrate.fit_table from the paper's Table I (k=0 and k=4). "
