@@ -136,3 +136,31 @@ def test_perception_and_model_figures_are_labelled(saved, tmp_path):
     assert len(saved) == 4
     for _, f in saved:
         assert_readable(f)
+
+
+def test_study_figures_are_labelled(saved, tmp_path):
+    """The readings study's l-against-Γ/l panels, a sensitivity study's indices and the ladder."""
+    from types import SimpleNamespace
+
+    from hapjax.io.plots.readings import plot_against_paper, plot_ladder
+    from hapjax.io.plots.sensitivity import plot_indices
+
+    csv_path = tmp_path / "results.csv"
+    csv_path.write_text("setting,scenario,reading,policy,trials,l_mean,l_lo,l_hi,gamma_per_l_mean,gamma_per_l_lo,"
+                        "gamma_per_l_hi\n0,I,nearest,pi_tar,5,50,45,55,0.1,0.05,0.2\n"
+                        "1,II,prior,pi_tar,5,99,98,100,1.5,1.0,2.0\n")
+    plot_against_paper(csv_path, tmp_path / "r.png")
+    m = SimpleNamespace(names=("alpha", "beta"), method="sobol")
+    rows = [["I", "gamma_per_l", n, 0.2, 0.05, 0.4, 0.1] for n in m.names]
+    plot_indices(m, rows, tmp_path / "i.png")
+    S = np.random.default_rng(0).uniform(size=(12, 12))
+    edge = np.zeros((12, 12), bool)
+    edge[:, 6:] = True
+    plot_ladder(S, S, np.array([[5, 5], [6, 5], [6, 6]]), np.array([5, 6]), edge, tmp_path / "l.png", title="t")
+    assert len(saved) == 3
+    for _, f in saved:
+        assert_readable(f)
+    r, _, ladder = (f for _, f in saved)
+    for ax in r.axes:
+        assert ax.get_xlim()[0] <= 0 and ax.get_xlim()[1] >= 100      # l's whole range
+    assert {"ô (last touch)", "next target", "true edge"} <= set(_legend_texts(ladder.axes[1]))

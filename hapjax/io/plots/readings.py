@@ -49,6 +49,8 @@ def plot_against_paper(results_csv, path) -> Path:
         ax.set_xlabel("l (touches)")
         ax.set_ylabel("Γ/l (cm)")
         ax.set_yscale("symlog", linthresh=0.05)
+        ax.set_xlim(0, max(105.0, ax.get_xlim()[1]))     # l's whole range, from 0 to past the horizon
+        ax.set_ylim(bottom=0)
         ax.set_title(f"Scenario {sc}", fontsize=10)
         ax.grid(True, alpha=0.3)
     handles, labs = axes[0][0].get_legend_handles_labels()
@@ -69,8 +71,9 @@ def plot_ladder(S, omega, path_xy, nxt, truth_edge, path, title="") -> Path:
     y0, y1 = max(int(pts[:, 1].min()) - 5, 0), min(int(pts[:, 1].max()) + 5, Y - 1)
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 4.4), sharey=True)
     ext = (x0 - 0.5, x1 + 0.5, y0 - 0.5, y1 + 0.5)
-    for ax, m, name, cm in ((axes[0], omega, "perceived Ω (nearest fill)", "coolwarm"),
-                            (axes[1], S, "saliency S", "viridis")):
+    for ax, m, name, cm, unit in ((axes[0], omega, "perceived Ω (nearest fill)", "coolwarm",
+                                   "Ω: 1 surely task material a, 0 surely b"),
+                                  (axes[1], S, "saliency S", "viridis", "S: Sobel edge saliency, 0–1")):
         im = ax.imshow(m[x0:x1 + 1, y0:y1 + 1].T, origin="lower", cmap=cm, vmin=0, vmax=1,
                        interpolation="nearest", extent=ext)
         ax.contour(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1), truth_edge[x0:x1 + 1, y0:y1 + 1].T.astype(float),
@@ -81,9 +84,11 @@ def plot_ladder(S, omega, path_xy, nxt, truth_edge, path, title="") -> Path:
         ax.plot([nxt[0]], [nxt[1]], "*", color="red", ms=14, label="next target")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("x (cm)")
-        fig.colorbar(im, ax=ax, fraction=0.046)
-    axes[0].set_ylabel("y (cm)")
-    axes[1].legend(fontsize=7, loc="upper left")
+        ax.set_ylabel("y (cm)")
+        fig.colorbar(im, ax=ax, fraction=0.046, label=unit)
+    axes[1].plot([], [], "--", color="w", label="true edge")
+    leg = axes[1].legend(fontsize=7, loc="upper left", facecolor="0.6")
+    leg.get_frame().set_alpha(0.9)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=140)

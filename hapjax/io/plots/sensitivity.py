@@ -65,6 +65,7 @@ def plot_indices(m, rows: list, path: Path, title: str = "") -> Path:
         ax.set_xticks(x)
         ax.set_xticklabels([LABELS.get(n, n) for n in names], rotation=45, ha="right", fontsize=8)
         ax.set_title(OUTPUT_LABELS.get(out, out), fontsize=10)
+        ax.set_xlabel("parameter")
         ax.set_ylabel("Sobol' index" if m.method == "sobol" else "elementary effect")
     axes[0][-1].legend(fontsize=6, ncol=1 if len(scenarios) < 2 else 2, loc="upper right")
     if title:
