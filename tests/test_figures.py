@@ -164,3 +164,4 @@ def test_study_figures_are_labelled(saved, tmp_path):
     for ax in r.axes:
         assert ax.get_xlim()[0] <= 0 and ax.get_xlim()[1] >= 100      # l's whole range
     assert {"ô (last touch)", "next target", "true edge"} <= set(_legend_texts(ladder.axes[1]))
+    assert {"nearest", "prior"} <= {t.get_text() for t in r.legends[0].get_texts()}   # settings of every panel

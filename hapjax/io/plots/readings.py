@@ -53,8 +53,11 @@ def plot_against_paper(results_csv, path) -> Path:
         ax.set_ylim(bottom=0)
         ax.set_title(f"Scenario {sc}", fontsize=10)
         ax.grid(True, alpha=0.3)
-    handles, labs = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labs, loc="center right", fontsize=7, frameon=False)
+    seen = {}
+    for ax in axes[0]:          # every setting once, whichever scenario it appears in
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    fig.legend(list(seen.values()), list(seen), loc="center right", fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0, 0.82, 1))
     fig.savefig(path, dpi=130)
     plt.close(fig)
