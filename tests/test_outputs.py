@@ -35,12 +35,29 @@ def test_claim_folder_same_other_forced(tmp_path):
     assert claim_folder(out, "explore", {"a": 1}, ["x.csv"]) == "same"
     with pytest.raises(HapjaxError, match="other settings.*--force"):
         claim_folder(out, "explore", {"a": 2}, ["x.csv"])
-    with pytest.raises(HapjaxError, match="`hapjax explore` run"):
-        claim_folder(out, "confusion", {"a": 1}, ["x.csv"])
+    for force in (False, True):         # another command's folder: never mixed, never replaced
+        with pytest.raises(HapjaxError, match="holds a `hapjax explore` run; use another --out$"):
+            claim_folder(out, "confusion", {"a": 1}, ["x.csv"], force=force)
     assert (out / "x.csv").read_text() == "old"                    # a refusal writes nothing
     assert claim_folder(out, "explore", {"a": 2}, ["x.csv"], force=True) == "replaced"
     assert not (out / "x.csv").exists() and (out / "mine.txt").exists()   # only its own files go
     assert json.loads((out / RUN_RECORD).read_text())["config"] == {"a": 2}
+
+
+def test_explore_refuses_a_sweep_folder(tmp_path):
+    (tmp_path / ".chunks").mkdir()
+    (tmp_path / "config.yaml").write_text("sweep: {}\n")
+    with pytest.raises(HapjaxError, match="sweep"):
+        claim_folder(tmp_path, "explore", {}, ["trials.csv"], force=True)
+
+
+def test_sweep_refuses_an_explore_folder(tmp_path):
+    from hapjax.engine.runner import ChunkStore
+
+    claim_folder(tmp_path, "explore", {}, ["trials.csv"])
+    (tmp_path / "trials.csv").write_text("x")
+    with pytest.raises(HapjaxError, match="holds a `hapjax explore` run"):
+        ChunkStore(tmp_path, {"a": 1}, n_chunks=1).check(overwrite=True)
 
 
 def test_claim_folder_refuses_files_of_a_run_without_record(tmp_path):

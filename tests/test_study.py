@@ -86,6 +86,9 @@ def test_noise_study_runs_and_resumes(tmp_path, capsys):
     src = miniature(NOISE, tmp_path / "noise.yaml")
     out = tmp_path / "out"
     assert main(["study", str(src), "--out", str(out), "--quiet"]) == 0
+    table = capsys.readouterr().out          # a short table of each sub-study's results
+    assert "recognition [95 %]" in table and "Γ/l cm [95 %]" in table
+    assert table.index("recognition/results.csv") < table.index("exploration/results.csv")
     rec = rows(out / "recognition" / "results.csv")
     assert len(rec) == 12
     assert [float(r["noise"]) for r in rec[::2]] == LAMBDAS

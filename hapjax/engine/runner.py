@@ -174,9 +174,11 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
     """Take `out` for a run of `command` with `config`, the same way for every command.
 
     * absent or empty, or holding a run of the same command and config: taken ('new' / 'same');
-    * holding another run (another command, other settings, or the files of a run from before
+    * holding another run of this command (other settings, or the files of a run from before
       this record existed): refused with one line, unless `force`, which removes every `owned`
-      name and the record ('replaced'). Files the command does not own are never deleted.
+      name and the record ('replaced'). Files the command does not own are never deleted;
+    * holding another command's run (its record, or a sweep's config.yaml and .chunks/):
+      refused, with or without `force`.
 
     The record `RUN_RECORD` is written (atomically) before anything else, so a folder cut short
     by an interrupt is still recognised.
@@ -208,12 +210,16 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
             except (OSError, ValueError):
                 old = {}
         mine = [n for n in owned if (p / n).exists() or (p / n).is_symlink()]
+        other = (old.get("command") if old and old.get("command") != command
+                 else "sweep` or `hapjax study" if old is None and ((p / CHUNK_DIR).is_dir() or (p / CONFIG_FILE).exists())
+                 else None)
+        if other:       # another command's run: its files are not ours to replace, even with --force
+            raise HapjaxError(f"{flag} {str(out)!r} holds a `hapjax {other}` run; use another {flag}")
         if (old is not None and old.get("hash") == h) or (old is None and adopt):
             state = "same" if old is not None else "new"
         elif old is not None or mine:
-            what = (f"a `hapjax {old.get('command')}` run of other settings" if old and old.get("command") == command
-                    else f"a `hapjax {old.get('command')}` run" if old and old.get("command")
-                    else f"files of an earlier run ({', '.join(sorted(mine)[:3])})")
+            what = "a `hapjax {}` run of other settings".format(command) if old else \
+                f"files of an earlier run ({', '.join(sorted(mine)[:3])})"
             if not force:
                 raise HapjaxError(f"{flag} {str(out)!r} holds {what}; use another {flag}, or --force to replace it")
             for n in owned:
@@ -317,6 +323,13 @@ class ChunkStore:
         check_out_folder(self.out)
         if not self.out.exists() or not any(self.out.iterdir()):
             return "new"
+        record = self.out / RUN_RECORD
+        if record.exists():     # another command's folder (explore, confusion, ...): never mixed
+            try:
+                other = json.loads(record.read_text()).get("command", "other")
+            except (OSError, ValueError):
+                other = "other"
+            raise HapjaxError(f"--out {str(self.out)!r} holds a `hapjax {other}` run; use another --out")
         if overwrite:
             return "overwrite"
         docs = self._manifests()
