@@ -319,7 +319,7 @@ def test_fewer_devices_than_local(tmp_path):
                            scenarios=["I", "III"])
     plan = sweep.plan_sweep(spec, chunk=3, n_devices=1)
     assert plan.pad == 3 and plan.n_devices == 1
-    one = sweep.run_sweep(spec, tmp_path / "one", chunk=3, quiet=True, n_devices=1)
+    one = sweep.run_sweep(spec, tmp_path / "one", chunk=3, quiet=True, n_devices=1, draw=DRAW)
     assert_same_files(_small(3, tmp_path / "all"), one)
     with pytest.raises(HapjaxError, match="n_devices"):
         sweep.plan_sweep(spec, chunk=3, n_devices=jax.local_device_count() + 1)

@@ -65,7 +65,11 @@ OWNED = ("confusion_k*", "noise_*", "noise_recognition.png", "gaussians.png", "m
 
 
 def _owned(out: Path) -> list[str]:
-    return sorted({p.name for pat in OWNED for p in out.glob(pat)}) if out.is_dir() else []
+    """The OWNED names present in `out` (a noise_* entry only when it is a folder of tables)."""
+    if not out.is_dir():
+        return []
+    return sorted({p.name for pat in OWNED for p in out.glob(pat)
+                   if not pat.startswith("noise_*") or (p.is_dir() and any(p.glob("confusion_k*.csv")))})
 
 
 def _split(text: str, name: str) -> list[str]:
