@@ -39,6 +39,8 @@ def test_claim_folder_same_other_forced(tmp_path):
         with pytest.raises(HapjaxError, match="holds a `hapjax explore` run; use another --out$"):
             claim_folder(out, "confusion", {"a": 1}, ["x.csv"], force=force)
     assert (out / "x.csv").read_text() == "old"                    # a refusal writes nothing
+    assert claim_folder(out, "explore", {"a": 2}, ["x.csv"], force=True, dry=True) == "replaced"
+    assert (out / "x.csv").exists()                                 # a dry claim removes nothing
     assert claim_folder(out, "explore", {"a": 2}, ["x.csv"], force=True) == "replaced"
     assert not (out / "x.csv").exists() and (out / "mine.txt").exists()   # only its own files go
     assert json.loads((out / RUN_RECORD).read_text())["config"] == {"a": 2}
@@ -106,6 +108,7 @@ def test_interrupt_messages_say_what_was_kept(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sim, "simulate", stop)
     rc, _, err = cli(["explore", "--scenario", "I", "--out", str(tmp_path / "e")], capsys)
     assert rc == 130 and "cannot resume" in err and "finished chunks" not in err
+    assert not (tmp_path / "e").exists()            # "nothing was written" is true
 
 
 # ---------------------------------------------------------------------------- refusals

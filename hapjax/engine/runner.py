@@ -170,7 +170,7 @@ def file_sha256(path) -> str | None:
 
 
 def claim_folder(out, command: str, config: dict, owned, force: bool = False, flag: str = "--out",
-                 adopt: bool = False) -> str:
+                 adopt: bool = False, dry: bool = False) -> str:
     """Take `out` for a run of `command` with `config`, the same way for every command.
 
     * absent or empty, or holding a run of the same command and config: taken ('new' / 'same');
@@ -191,6 +191,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
       force: replace another run.
       adopt: take a folder of `owned` files without a record as this command's (bench: its
         suite.csv grows run by run, and predates the record).
+      dry: check only, writing and removing nothing (a command that computes before it writes
+        checks first, and claims once the computation has succeeded).
 
     Returns:
       'new', 'same' or 'replaced'.
@@ -222,6 +224,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
                 f"files of an earlier run ({', '.join(sorted(mine)[:3])})"
             if not force:
                 raise HapjaxError(f"{flag} {str(out)!r} holds {what}; use another {flag}, or --force to replace it")
+            if dry:
+                return "replaced"
             for n in owned:
                 q = p / n
                 if q.is_dir() and not q.is_symlink():
@@ -229,6 +233,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
                 elif q.exists() or q.is_symlink():
                     q.unlink()
             state = "replaced"
+    if dry:
+        return state
     p.mkdir(parents=True, exist_ok=True)
     if state != "same":
         atomic_write_text(record, json.dumps({"command": command, "hash": h, "config": config},

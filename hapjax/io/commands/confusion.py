@@ -117,7 +117,7 @@ def run(args):
     table = load_table(args.materials)
     settings = dict(trials=trials, samples=list(samples), noise=list(noises), seed=seed, chunk=chunk,
                     materials=args.materials, materials_sha256=file_sha256(args.materials))
-    claim_folder(out, "confusion", settings, _owned(out), force=args.force)
+    claim_folder(out, "confusion", settings, _owned(out), force=args.force, dry=True)   # refuse before computing
     if args.materials is None:
         meta = default_table_metadata()
         source = "default table (estimated by fitting the paper's Table I; see `hapjax calibrate`)"

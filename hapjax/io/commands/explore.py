@@ -74,13 +74,14 @@ def run(args):
     for k in ("scenario", "materials"):   # a file argument: what it holds, not only its name
         settings[f"{k}_sha256"] = file_sha256(settings.get(k))
     out = Path(args.out)
-    claim_folder(out, "explore", settings, OWNED, force=args.force)
+    claim_folder(out, "explore", settings, OWNED, force=args.force, dry=True)   # refuse before computing
     # the visit map needs every touch, so keep the trace internally even without --trace
     run_ = simulate(sc, args.trials, table=table, params=params, reading=args.reading, policy=args.policy,
                     fill=args.fill, tie=args.tie, noise=args.noise, max_touches=args.max_touches, seed=args.seed,
                     chunk=args.chunk, trace=True, progress=not args.quiet)
     reading = run_.config.reading
     label = reading if args.policy == "pi_tar" else f"{reading}, {args.policy}"
+    claim_folder(out, "explore", settings, OWNED, force=args.force)
     for name in OWNED:          # explore cannot resume: a rerun replaces every file of the last one
         (out / name).unlink(missing_ok=True)
     _write(out / "trials.csv", run_.trials_csv())
