@@ -67,3 +67,4 @@ def test_coverage_near_bound():
 def test_fewer_than_two_values():
     assert iv.mean_interval(1, 3.0, None) == (None, None)
     assert iv.describe([2.0])["lo"] is None
+
