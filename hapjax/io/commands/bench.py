@@ -78,7 +78,7 @@ def run(args):
     from hapjax.engine.runner import claim_folder
 
     # every bench run into one folder is the same suite (its rows accumulate in suite.csv)
-    claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True)
+    claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True, dry=True)
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
     if args.what in ("explore", "both"):
@@ -90,6 +90,7 @@ def run(args):
     if args.what in ("perception", "both"):
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))
+    claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True)
     command = "hapjax " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hapjax") else "hapjax bench"
     for f in bench.write(rows, Path(args.out), command):
         print(f"wrote {f}")
