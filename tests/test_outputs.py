@@ -44,6 +44,9 @@ def test_claim_folder_same_other_forced(tmp_path):
     assert claim_folder(out, "explore", {"a": 2}, ["x.csv"], force=True) == "replaced"
     assert not (out / "x.csv").exists() and (out / "mine.txt").exists()   # only its own files go
     assert json.loads((out / RUN_RECORD).read_text())["config"] == {"a": 2}
+    (out / "x.csv").write_text("again")
+    assert claim_folder(out, "explore", {"a": 2}, ["x.csv"], force=True) == "replaced"   # --force: always afresh
+    assert not (out / "x.csv").exists()
 
 
 def test_explore_refuses_a_sweep_folder(tmp_path):

@@ -173,7 +173,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
                  adopt: bool = False, dry: bool = False) -> str:
     """Take `out` for a run of `command` with `config`, the same way for every command.
 
-    * absent or empty, or holding a run of the same command and config: taken ('new' / 'same');
+    * absent or empty, or holding a run of the same command and config: taken ('new' / 'same';
+      with `force` the earlier run's files are removed first, 'replaced');
     * holding another run of this command (other settings, or the files of a run from before
       this record existed): refused with one line, unless `force`, which removes every `owned`
       name and the record ('replaced'). Files the command does not own are never deleted;
@@ -217,7 +218,8 @@ def claim_folder(out, command: str, config: dict, owned, force: bool = False, fl
                  else None)
         if other:       # another command's run: its files are not ours to replace, even with --force
             raise HapjaxError(f"{flag} {str(out)!r} holds a `hapjax {other}` run; use another {flag}")
-        if (old is not None and old.get("hash") == h) or (old is None and adopt):
+        same = (old is not None and old.get("hash") == h) or (old is None and adopt)
+        if same and not force:
             state = "same" if old is not None else "new"
         elif old is not None or mine:
             what = "a `hapjax {}` run of other settings".format(command) if old else \
