@@ -20,6 +20,7 @@ from hapjax.engine import classify
 from hapjax.engine import kernels as explore
 from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
+from hapjax.io.draw import DRAW
 from hapjax.model.settings import PARAMS
 from hapjax.studies import sweep
 
@@ -130,9 +131,17 @@ def test_cli_bad_yaml_scenario_file(tmp_path, capsys):
 def test_list_params(capsys):
     assert main(["sweep", "--list-params"]) == 0
     text = capsys.readouterr().out
+    lines = text.splitlines()
+    assert max(map(len, lines)) <= 100                  # readable in a 100-column terminal
     for name, p in PARAMS.items():
-        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
-        assert p.allowed() in line and ",".join(p.studies) in line
+        i = next(i for i, ln in enumerate(lines) if ln.startswith(name + " "))
+        assert ",".join(p.studies) in lines[i]
+        block = []
+        for ln in lines[i + 1:]:
+            if not ln.startswith(" "):
+                break
+            block.append(ln.strip())
+        assert p.allowed() in " ".join(block) and p.doc in " ".join(block)
     assert "confusion: 0.5" in text
 
 
@@ -231,7 +240,7 @@ def _small(chunk, out):
     # horizon 12 and a chunk shape of 4 on two devices: the same compile as the fuzz test
     spec = sweep.make_spec("explore", 5, [("noise", "0,0.6"), ("max_touches", "7,12")],
                            scenarios=["I", "III"])
-    return sweep.run_sweep(spec, out, chunk=chunk, quiet=True)
+    return sweep.run_sweep(spec, out, chunk=chunk, quiet=True, draw=DRAW)
 
 
 def test_results_identical_for_any_chunk(tmp_path):
@@ -243,7 +252,8 @@ def test_results_identical_for_any_chunk(tmp_path):
     assert [r["max_touches"] for r in rows[:2]] == ["7", "12"]
     assert [r["scenario"] for r in rows] == ["I"] * 4 + ["III"] * 4
     trial = list(csv.DictReader(open(a / "trials" / "setting_0000.csv")))
-    assert list(trial[0]) == list(sweep.EXPLORE_COLUMNS)
+    assert list(trial[0]) == ["setting", "noise", "max_touches"] + list(sweep.EXPLORE_COLUMNS)
+    assert {(r["setting"], r["noise"], r["max_touches"]) for r in trial} == {("0", rows[0]["noise"], "7")}
     assert [int(r["trial"]) for r in trial] == [0, 1, 2, 3, 4]
     assert all(int(r["l"]) <= 7 for r in trial)
     assert not (a / "line.png").exists() and (a / "heatmap.png").exists()  # noise × max_touches
@@ -265,7 +275,7 @@ def test_rerun_same_command_and_changed_command(tmp_path, capsys):
     assert files_of(out) == first
     changed = [a if a != "noise=0,0.5" else "noise=0,0.4" for a in argv]
     rc, err = cli(changed, capsys)
-    assert rc == 2 and "different config" in err and "--overwrite" in err
+    assert rc == 2 and "different config" in err and "--force" in err
     assert files_of(out) == first
     assert main(changed + ["--overwrite"]) == 0
     assert "0.4" in (out / "results.csv").read_text()
@@ -309,7 +319,7 @@ def test_fewer_devices_than_local(tmp_path):
                            scenarios=["I", "III"])
     plan = sweep.plan_sweep(spec, chunk=3, n_devices=1)
     assert plan.pad == 3 and plan.n_devices == 1
-    one = sweep.run_sweep(spec, tmp_path / "one", chunk=3, quiet=True, n_devices=1)
+    one = sweep.run_sweep(spec, tmp_path / "one", chunk=3, quiet=True, n_devices=1, draw=DRAW)
     assert_same_files(_small(3, tmp_path / "all"), one)
     with pytest.raises(HapjaxError, match="n_devices"):
         sweep.plan_sweep(spec, chunk=3, n_devices=jax.local_device_count() + 1)
@@ -377,7 +387,10 @@ def test_confusion_sweep(tmp_path):
     for r in rows:
         assert int(r["decisions"]) == 60 and 0 <= float(r["rate_lo"]) <= float(r["rate"]) <= float(r["rate_hi"]) <= 1
     trials = list(csv.reader(open(a / "trials" / "setting_0003.csv")))
-    assert trials[0] == ["material", "trial", "decided_1", "decided_2", "decided_3"]
+    assert trials[0][-5:] == ["material", "trial", "decided_1", "decided_2", "decided_3"]
+    assert trials[0][0] == "setting" and {tuple(r[:trials[0].index("material")]) for r in trials[1:]} == {
+        ("3",) + tuple(rows[3][n] for n in trials[0][1:trials[0].index("material")])}
+    trials = [r[trials[0].index("material"):] for r in trials]
     assert len(trials) == 61
     # the documented key (common streams: stream 0 for every setting) and the compiled sample
     # count: setting 3 (λ=0.5, 3 samples), material 8

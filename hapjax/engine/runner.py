@@ -23,6 +23,7 @@ folder is refused (`HapjaxError`, exit 2) unless `overwrite`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -53,14 +54,24 @@ OWNED = (CHUNK_DIR, CONFIG_FILE, PROVENANCE_FILE, "results.csv", "trials", "desi
 
 # ----------------------------------------------------------------------------- atomic files
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` via a temporary file in the same folder and `os.replace`."""
+@contextlib.contextmanager
+def atomic_file(path: str | Path, mode: str = "wb"):
+    """The one atomic write of hapjax: a file handle on a temporary file beside `path`, flushed,
+    fsynced and moved onto `path` with `os.replace` when the block ends; removed if it raises.
+
+    A reader (or a run killed midway) sees the old file or the whole new one, never a part.
+
+    Args:
+      path: the final file.
+      mode: 'wb' (bytes) or 'w' (text, UTF-8, no newline translation).
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
+        kw = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **kw) as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -70,6 +81,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write `data` to `path` atomically (`atomic_file`)."""
+    with atomic_file(path, "wb") as f:
+        f.write(data)
 
 
 def check_out_folder(path, flag: str = "--out") -> Path:
@@ -136,6 +153,95 @@ def dump_yaml(config: dict) -> str:
 
     return yaml.safe_dump(config, sort_keys=False, allow_unicode=True, default_flow_style=None,
                           width=100)
+
+
+# ----------------------------------------------------------------------------- output folders
+
+#: The record a command leaves in the folder it writes: which command, and the hash of its
+#: settings (`claim_folder`). Chunked runs (sweep, study) are recognised by their manifest instead.
+RUN_RECORD = ".hapjax-run.json"
+
+
+def file_sha256(path) -> str | None:
+    """sha256 of a file's bytes, or None when `path` is None or names no file (a built-in name)."""
+    if path is None or not Path(str(path)).is_file():
+        return None
+    return hashlib.sha256(Path(str(path)).read_bytes()).hexdigest()
+
+
+def claim_folder(out, command: str, config: dict, owned, force: bool = False, flag: str = "--out",
+                 adopt: bool = False, dry: bool = False) -> str:
+    """Take `out` for a run of `command` with `config`, the same way for every command.
+
+    * absent or empty, or holding a run of the same command and config: taken ('new' / 'same';
+      with `force` the earlier run's files are removed first, 'replaced');
+    * holding another run of this command (other settings, or the files of a run from before
+      this record existed): refused with one line, unless `force`, which removes every `owned`
+      name and the record ('replaced'). Files the command does not own are never deleted;
+    * holding another command's run (its record, or a sweep's config.yaml and .chunks/):
+      refused, with or without `force`.
+
+    The record `RUN_RECORD` is written (atomically) before anything else, so a folder cut short
+    by an interrupt is still recognised.
+
+    Args:
+      out: the folder.
+      command: the command's name ('explore', 'confusion', ...).
+      config: the settings that make two runs the same (JSON-able).
+      owned: the names (files or folders directly under `out`) this command writes.
+      force: replace another run.
+      adopt: take a folder of `owned` files without a record as this command's (bench: its
+        suite.csv grows run by run, and predates the record).
+      dry: check only, writing and removing nothing (a command that computes before it writes
+        checks first, and claims once the computation has succeeded).
+
+    Returns:
+      'new', 'same' or 'replaced'.
+
+    Raises:
+      HapjaxError: the folder cannot be written, or holds another run and `force` is False.
+    """
+    p = check_out_folder(out, flag)
+    h = config_hash({"command": command, "config": config})
+    record = p / RUN_RECORD
+    state = "new"
+    if p.exists():
+        old = None
+        if record.exists():
+            try:
+                old = json.loads(record.read_text())
+            except (OSError, ValueError):
+                old = {}
+        mine = [n for n in owned if (p / n).exists() or (p / n).is_symlink()]
+        other = (old.get("command") if old and old.get("command") != command
+                 else "sweep` or `hapjax study" if old is None and ((p / CHUNK_DIR).is_dir() or (p / CONFIG_FILE).exists())
+                 else None)
+        if other:       # another command's run: its files are not ours to replace, even with --force
+            raise HapjaxError(f"{flag} {str(out)!r} holds a `hapjax {other}` run; use another {flag}")
+        same = (old is not None and old.get("hash") == h) or (old is None and adopt)
+        if same and not force:
+            state = "same" if old is not None else "new"
+        elif old is not None or mine:
+            what = "a `hapjax {}` run of other settings".format(command) if old else \
+                f"files of an earlier run ({', '.join(sorted(mine)[:3])})"
+            if not force:
+                raise HapjaxError(f"{flag} {str(out)!r} holds {what}; use another {flag}, or --force to replace it")
+            if dry:
+                return "replaced"
+            for n in owned:
+                q = p / n
+                if q.is_dir() and not q.is_symlink():
+                    shutil.rmtree(q)
+                elif q.exists() or q.is_symlink():
+                    q.unlink()
+            state = "replaced"
+    if dry:
+        return state
+    p.mkdir(parents=True, exist_ok=True)
+    if state != "same":
+        atomic_write_text(record, json.dumps({"command": command, "hash": h, "config": config},
+                                             indent=1, sort_keys=True, default=str) + "\n")
+    return state
 
 
 # ----------------------------------------------------------------------------- chunk arrays
@@ -208,7 +314,7 @@ class ChunkStore:
             try:
                 docs.append(json.loads(p.read_text()))
             except (OSError, ValueError):
-                raise HapjaxError(f"{p}: unreadable manifest; rerun with --overwrite to start afresh") from None
+                raise HapjaxError(f"{p}: unreadable manifest; rerun with --force to start afresh") from None
         return docs
 
     # -- checks (no writes)
@@ -225,6 +331,13 @@ class ChunkStore:
         check_out_folder(self.out)
         if not self.out.exists() or not any(self.out.iterdir()):
             return "new"
+        record = self.out / RUN_RECORD
+        if record.exists():     # another command's folder (explore, confusion, ...): never mixed
+            try:
+                other = json.loads(record.read_text()).get("command", "other")
+            except (OSError, ValueError):
+                other = "other"
+            raise HapjaxError(f"--out {str(self.out)!r} holds a `hapjax {other}` run; use another --out")
         if overwrite:
             return "overwrite"
         docs = self._manifests()
@@ -238,18 +351,18 @@ class ChunkStore:
             if ours and (not cfg.exists() or cfg.read_text() == dump_yaml(self.config)):
                 return "overwrite"
             raise HapjaxError(f"--out {str(self.out)!r} exists, is not empty and holds no hapjax run "
-                              f"(no {CHUNK_DIR}/{MANIFEST}); choose another folder or pass --overwrite")
+                              f"(no {CHUNK_DIR}/{MANIFEST}); choose another folder or pass --force")
         old = {d.get("config_hash") for d in docs}
         if old != {self.hash}:
             raise HapjaxError(f"--out {str(self.out)!r} holds a run of a different config "
                               f"(hash {sorted(old)[0][:12]}, this command {self.hash[:12]}; see its "
-                              f"{CONFIG_FILE}); use another --out, or --overwrite to replace it")
+                              f"{CONFIG_FILE}); use another --out, or --force to replace it")
         done = self._done_from(docs)
         sizes = {d.get("chunk_size") for d in docs}
         if len(done) < self.n_chunks and sizes != {self.chunk_size}:
             raise HapjaxError(f"--out {str(self.out)!r} holds an unfinished run with --chunk "
                               f"{sorted(sizes)[0]}; rerun with --chunk {sorted(sizes)[0]} to resume, "
-                              "or --overwrite to start afresh")
+                              "or --force to start afresh")
         return "resume"
 
     @staticmethod

@@ -16,7 +16,7 @@ EPILOG = """examples:
   hapjax sweep --list-params
 
 Rerun the same command after an interruption to resume; a different command into the same
---out is refused unless --overwrite.
+--out is refused unless --force.
 
 several JAX processes (hosts), one command each; chunk i runs on process i % P, process 0
 writes the outputs (the same files as one process; see docs/scaling.md):
@@ -56,7 +56,10 @@ def register(sub):
                         "or 'independent' (each setting its own)")
     p.add_argument("--chunk", default=None, help="items per chunk: memory follows it (default: explore 512, confusion 65536)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--overwrite", action="store_true", help="replace another run in --out")
+    p.add_argument("--force", "--overwrite", action="store_true", dest="overwrite",
+                   help="replace another run in the folder (--overwrite: the older name)")
+    p.set_defaults(interrupted="finished chunks are kept in the run folder's .chunks/; "
+                               "rerun the same command to resume")
     p.add_argument("--out", metavar="DIR", help="output folder")
     p.add_argument("--list-params", action="store_true", help="print every parameter and exit")
     add_process_args(p)
@@ -88,7 +91,13 @@ def run(args):
                      materials=args.materials, seed=args.seed, design=args.design, streams=args.streams)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],
                                 num_processes=procs[1], process_id=procs[2])
-    out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")
+    from hapjax.io.draw import DRAW
+
+    out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep", draw=DRAW)
+    if store.process_index == 0:
+        from hapjax.io.tables import results_table
+
+        sys.stdout.write(results_table(out / "results.csv"))
     if not args.quiet and store.process_index == 0:
         sys.stderr.write(f"hapjax: {plan.n_settings} settings × {spec.trials} trials -> {out}\n")
     return 0

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
+from hapjax.studies.intervals import mean_interval, metric_range
+from hapjax.studies.intervals import wilson as _wilson
 from hapjax.studies.sweep.plan import Plan
 from hapjax.studies.sweep.spec import EXPLORE_COLUMNS, Z95
 
@@ -44,29 +45,15 @@ class Moments:
             return None
         return math.sqrt(max(self.s2 - self.s1 * self.s1 / self.n, 0.0) / (self.n - 1))
 
-    def interval(self) -> tuple[float | None, float | None]:
-        """95 % Student-t interval of the mean (None for fewer than two values)."""
-        s = self.std()
-        if s is None:
-            return None, None
-        from scipy.stats import t as student
-
-        h = float(student.ppf(0.975, self.n - 1)) * s / math.sqrt(self.n)
-        m = self.mean()
-        return m - h, m + h
+    def interval(self, lower: float | None = None, upper: float | None = None) -> tuple[float | None, float | None]:
+        """95 % interval of the mean by `hapjax.studies.intervals.mean_interval` (None for fewer
+        than two values); `lower`/`upper` are the range the values can take."""
+        return mean_interval(self.n, self.mean(), self.std(), lower, upper)
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion k / n."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo = 0.0 if k == 0 else max(0.0, centre - half)
-    hi = 1.0 if k == n else min(1.0, centre + half)
-    return lo, hi
+    """95 % Wilson score interval of a binomial proportion k / n (`hapjax.studies.intervals.wilson`)."""
+    return _wilson(int(k), int(n), z)
 
 
 def fmt(v) -> str:
@@ -91,17 +78,13 @@ def _csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
 
 
 class _AtomicCSV:
-    """A CSV written row block by row block into a temp file, moved into place on close."""
+    """A CSV written row block by row block through `runner.atomic_file`, moved into place on close."""
 
     def __init__(self, path: Path, header: Sequence[str]):
-        import tempfile
+        from hapjax.engine.runner import atomic_file
 
-        from hapjax.engine.runner import _umask
-
-        self.path = path
-        fd, self.tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        os.chmod(self.tmp, 0o666 & ~_umask())
-        self.f = os.fdopen(fd, "w", newline="")
+        self._cm = atomic_file(path, "w")
+        self.f = self._cm.__enter__()
         self.w = csv.writer(self.f, lineterminator="\n")
         self.w.writerow(header)
 
@@ -109,17 +92,13 @@ class _AtomicCSV:
         self.w.writerows(rows)
 
     def close(self) -> None:
-        self.f.flush()
-        os.fsync(self.f.fileno())
-        self.f.close()
-        os.replace(self.tmp, self.path)
+        self._cm.__exit__(None, None, None)
 
     def abort(self) -> None:
-        self.f.close()
         try:
-            os.unlink(self.tmp)
-        except FileNotFoundError:
-            pass
+            raise RuntimeError("aborted")
+        except RuntimeError as e:
+            self._cm.__exit__(type(e), e, e.__traceback__)
 
 
 def _f32(a) -> list[str]:
@@ -186,12 +165,13 @@ def _explore_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
         n_cov += int(np.sum(seg["covered"]))
         if tw:
             n = hi - lo
-            tw.rows(zip([scen] * n, range(t0, t0 + n), seg["l"].tolist(), _f32(seg["gamma"]),
+            tw.rows(zip(*([[v] * n for v in _setting_cells(plan, s)]), [scen] * n, range(t0, t0 + n), seg["l"].tolist(), _f32(seg["gamma"]),
                         _f32(seg["gamma_per_l"]), seg["covered"].astype(np.int8).tolist()))
         t0 += hi - lo
     row = [s, scen] + value_columns(plan, s) + [plan.spec.trials]
+    horizon = float(plan.values["max_touches"][s]) if "max_touches" in plan.values else plan.horizon
     for q in ("gamma_per_l", "gamma", "l"):
-        row += [acc[q].mean(), acc[q].std(), *acc[q].interval()]
+        row += [acc[q].mean(), acc[q].std(), *acc[q].interval(*metric_range(q, horizon))]
     return row + [n_cov / plan.spec.trials, *wilson(n_cov, plan.spec.trials)]
 
 
@@ -206,7 +186,9 @@ def _confusion_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
         m, t = idx // N, idx % N
         correct += np.sum(dec == m[:, None], axis=0)
         if tw:
-            tw.rows(np.concatenate([m[:, None] + 1, t[:, None], dec[:, :k_s] + 1], axis=1).tolist())
+            pre = _setting_cells(plan, s)
+            tw.rows(pre + r for r in
+                    np.concatenate([m[:, None] + 1, t[:, None], dec[:, :k_s] + 1], axis=1).tolist())
         item += hi - lo
     n = plan.per_setting
     rate = [(float(c / n), *wilson(int(c), n)) for c in correct]
@@ -217,11 +199,20 @@ def _confusion_setting(plan: Plan, s: int, cache: _ChunkCache, tw) -> list:
     return row
 
 
+def _setting_cells(plan: Plan, s: int) -> list:
+    """The first cells of every row of setting s's trial file: its index and parameter values,
+    so that the file alone says which setting it holds."""
+    return [s] + [fmt(v) for v in value_columns(plan, s)]
+
+
 def trial_header(plan: Plan, s: int) -> list[str]:
+    """`setting`, the swept parameters, then explore `scenario,trial,l,...` or confusion
+    `material,trial,decided_1,...`."""
+    pre = ["setting"] + list(plan.axis_names)
     if plan.spec.study == "explore":
-        return list(EXPLORE_COLUMNS)
+        return pre + list(EXPLORE_COLUMNS)
     k_s = int(plan.values["samples"][s])
-    return ["material", "trial"] + [f"decided_{k}" for k in range(1, k_s + 1)]
+    return pre + ["material", "trial"] + [f"decided_{k}" for k in range(1, k_s + 1)]
 
 
 def write_outputs(plan: Plan, store, out: Path) -> list[dict]:

@@ -79,6 +79,9 @@ def parse_values(name: str, raw, study: str) -> tuple:
         if num < 1 or str(num) != parts[2].strip():
             raise HapjaxError(f"{name}={raw!r}: num={parts[2]!r} in start:stop:num must be an "
                               "integer ≥ 1")
+        if float(stop) < float(start):
+            raise HapjaxError(f"{name}={raw!r}: a range start:stop:num goes up from start to stop, and "
+                              f"{stop!r} < {start!r}; swap them, or list the values")
         grid = np.linspace(float(start), float(stop), num)
         items = [int(round(v)) for v in grid] if p.kind == "int" else [_tidy(v) for v in grid]
     elif isinstance(raw, str):
@@ -177,7 +180,7 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     """Validate every field of a sweep and build its spec.
 
     Args:
-      sets: (name, raw values) pairs, e.g. from `--set NAME=...` or a YAML mapping.
+      sets: (name, raw values) pairs, e.g. from `--set NAME=...`, or a mapping name -> values.
       scenarios: the scenarios (explore; default ['I']; must be None for confusion): each a
         built-in name or a file path (YAML shape file, `.npy` map of 1-based material numbers), a
         mapping {scenario, start, task, name} (a study file's entry; a `.npy` map needs start
@@ -194,7 +197,14 @@ def make_spec(study, trials, sets: Iterable[tuple[str, object]] = (), scenarios=
     if streams not in STREAMS:
         raise HapjaxError(f"streams={streams!r} is not allowed (allowed: {', '.join(STREAMS)})")
     axes, seen = [], set()
+    if isinstance(sets, dict):
+        sets = list(sets.items())
+    elif isinstance(sets, (str, bytes)) or not hasattr(sets, "__iter__"):
+        raise HapjaxError(f"sets={sets!r} must be a mapping name -> values or (name, values) pairs")
     sets = list(sets)
+    for item in sets:
+        if not (isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str)):
+            raise HapjaxError(f"sets: {item!r} is not a (name, values) pair (or pass a mapping name -> values)")
     if design is not None and sets:
         raise HapjaxError("--design and --set exclude each other (put every varied parameter "
                           "in the design's columns)")
@@ -252,16 +262,23 @@ def _scenario_entries(study: str, scenarios) -> tuple:
     return entries
 
 
-def list_params() -> str:
-    """The table printed by `hapjax sweep --list-params`."""
-    rows = [("name", "default", "allowed", "studies", "kind", "meaning")]
+def list_params(width: int = 100) -> str:
+    """The list printed by `hapjax sweep --list-params`: per parameter a line of name, kind,
+    studies and default, then its meaning and allowed values indented, wrapped to `width`."""
+    import textwrap
+
+    rows = []
     for n, p in PARAMS.items():
         d = p.default
         if "confusion" in p.studies and n in STUDY_DEFAULTS["confusion"]:
             d = f"{p.default} (confusion: {STUDY_DEFAULTS['confusion'][n]})"
-        kind = "static" if not p.traced else "traced"
-        rows.append((n, str(d), p.allowed(), ",".join(p.studies), kind, p.doc))
-    w = [max(len(r[i]) for r in rows) for i in range(5)]
-    lines = ["  ".join(r[i].ljust(w[i]) for i in range(5)) + "  " + r[5] for r in rows]
+        rows.append((n, "static" if not p.traced else "traced", ",".join(p.studies), f"default {d}",
+                     p.doc, p.allowed()))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = ["traced parameters sweep without recompiling; each static value compiles its own kernel", ""]
+    for r in rows:
+        lines.append("  ".join(r[i].ljust(w[i]) for i in range(3)) + "  " + r[3])
+        for text in (r[4], f"allowed: {r[5]}"):
+            lines += textwrap.wrap(text, width, initial_indent="    ", subsequent_indent="      ")
     return "\n".join(x.rstrip() for x in lines) + "\n"
 
