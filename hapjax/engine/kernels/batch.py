@@ -7,6 +7,7 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from hapjax.engine.kernels.common import TrialResult
 from hapjax.engine.kernels.dense import trial_dense
@@ -63,9 +64,11 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
 
 
 def trial_keys(seed: int, trial_ids, setting: int = 0) -> jax.Array:
-    """Keys of trials `trial_ids` of setting `setting`: fold_in(fold_in(key(seed), setting), t)."""
-    base = jax.random.fold_in(jax.random.key(seed), setting)
-    return jax.vmap(lambda t: jax.random.fold_in(base, t))(jnp.asarray(trial_ids, jnp.uint32))
+    """Keys of trials `trial_ids` of setting `setting`: fold_in(fold_in(key(seed), setting), t)
+    (`hapjax.engine.keys.fold_keys`; setting 0 is the common stream, `hapjax.engine.streams`)."""
+    from hapjax.engine.keys import fold_keys
+
+    return fold_keys(seed, setting, np.asarray(trial_ids))
 
 
 def broadcast_params(params: ExploreParams, n: int) -> ExploreParams:

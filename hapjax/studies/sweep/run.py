@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import functools
 import time
 from pathlib import Path
 
@@ -19,31 +18,17 @@ from hapjax.studies.sweep.spec import DEFAULT_CHUNK, EXPLORE_FIELDS, SweepSpec
 # ============================================================================ compute
 
 def _keys2(seed: int, a: np.ndarray, b: np.ndarray):
-    """(B,) keys fold_in(fold_in(key(seed), a), b)."""
-    import jax
-    import jax.numpy as jnp
+    """(B,) keys fold_in(fold_in(key(seed), a), b) (`hapjax.engine.keys.fold_keys`)."""
+    from hapjax.engine.keys import fold_keys
 
-    return _folds()[0](jax.random.key(seed), jnp.asarray(a, jnp.uint32), jnp.asarray(b, jnp.uint32))
+    return fold_keys(seed, a, b)
 
 
 def _keys3(seed: int, a, b, c):
-    """(B,) keys fold_in(fold_in(fold_in(key(seed), a), b), c)."""
-    import jax
-    import jax.numpy as jnp
+    """(B,) keys fold_in(fold_in(fold_in(key(seed), a), b), c) (`hapjax.engine.keys.fold_keys`)."""
+    from hapjax.engine.keys import fold_keys
 
-    return _folds()[1](jax.random.key(seed), jnp.asarray(a, jnp.uint32), jnp.asarray(b, jnp.uint32),
-                  jnp.asarray(c, jnp.uint32))
-
-
-@functools.cache
-def _folds():
-    """Jitted batched fold_in chains, built on first use."""
-    import jax
-
-    f = jax.random.fold_in
-    fold2 = jax.jit(jax.vmap(lambda k, a, b: f(f(k, a), b), in_axes=(None, 0, 0)))
-    fold3 = jax.jit(jax.vmap(lambda k, a, b, c: f(f(f(k, a), b), c), in_axes=(None, 0, 0, 0)))
-    return fold2, fold3
+    return fold_keys(seed, a, b, c)
 
 
 class Executor:
