@@ -17,12 +17,12 @@ from hapjax.errors import HapjaxError
 
 
 class _NamesHelp(argparse.HelpFormatter):
-    """Help strings may name what a choice takes today — %(readings)s, %(policies)s, %(ties)s —
+    """Help strings may name what a choice takes today — %(readings)s, %(policies)s, %(ties)s, %(fills)s —
     looked up in its one home (`hapjax.model.settings.PARAMS`) only when help is printed."""
 
     def _get_help_string(self, action):
         h = super()._get_help_string(action) or ""
-        for name in ("reading", "policy", "tie"):
+        for name in ("reading", "policy", "tie", "fill"):
             tag = f"%({'policie' if name == 'policy' else name}s)s"
             if tag in h:
                 from hapjax.model.settings import PARAMS

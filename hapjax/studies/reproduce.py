@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hapjax.model.config import FILLS  # noqa: F401  (the two SPEC readings reproduce runs)
+
 SCENARIOS = ("I", "II", "III")
-FILLS = ("nearest", "prior")
 
 
 @dataclass(frozen=True)

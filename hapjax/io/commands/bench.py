@@ -30,8 +30,8 @@ def register(sub):
     p.add_argument("--what", choices=["explore", "perception", "both"], default="both",
                    help="which studies to time")
     p.add_argument("--scenario", default="II", help="exploration scenario: I, II, III or a file")
-    p.add_argument("--fill", choices=["nearest", "prior"], default="nearest",
-                   help="reading of unvisited voxels of the exploration rows")
+    p.add_argument("--fill", default="nearest", metavar="NAME",
+                   help="reading of unvisited voxels of the exploration rows (default nearest): %(fills)s")
     p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run")
     p.add_argument("--batches", default="64,256,1024",
                    help="exploration batch sizes (trials per compiled call), comma-separated")
@@ -67,8 +67,10 @@ def run(args):
     from pathlib import Path
 
     from hapjax.errors import HapjaxError
+    from hapjax.model.settings import PARAMS
     from hapjax.studies import bench
 
+    PARAMS["fill"].parse(args.fill)
     if args.repeats < 3:
         raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")
     kernels = [k.strip() for k in args.kernels.split(",") if k.strip()]

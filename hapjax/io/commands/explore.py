@@ -50,7 +50,7 @@ def register(sub):
     add_scenario_args(p)
     p.add_argument("--trials", type=int, default=10)
     p.add_argument("--reading", metavar="NAME", help="reading of unvisited voxels (default nearest): %(readings)s")
-    p.add_argument("--fill", choices=("nearest", "prior"), help="the older name of --reading (nearest, prior)")
+    p.add_argument("--fill", metavar="NAME", help="the older name of --reading: %(fills)s")
     p.add_argument("--policy", default="pi_tar", metavar="NAME",
                    help="next-touch rule (default pi_tar, the paper's): %(policies)s")
     p.add_argument("--u-sigma", type=float, default=None, help="σ of nearest-decay and decay-omega (default 1.25)")
@@ -92,6 +92,8 @@ def run(args):
     args.seed = parse_seed(args.seed)
     PARAMS["noise"].parse(args.noise)
     PARAMS["tie"].parse(args.tie)
+    if args.fill is not None:
+        PARAMS["fill"].parse(args.fill)
     args.policy = PARAMS["policy"].parse(args.policy)
     if args.reading is not None:
         args.reading = PARAMS["reading"].parse(args.reading)
