@@ -102,7 +102,7 @@ class ExploreRun:
 
 
 def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable | None = None,
-             params: ExploreParams | None = None, reading: str | None = None, policy: str | None = None,
+             params: ExploreParams | str | None = None, reading: str | None = None, policy: str | None = None,
              fill: str | None = None, tie: str | None = None,
              noise: float | None = None, max_touches: int | None = None, seed: int = 0,
              setting: int = 0, chunk: int | None = None, trace: bool = False, kernel: str = "fast",
@@ -113,7 +113,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       scenario: 'I', 'II', 'III', a file path, or a Scenario.
       trials: number of trials (ids first_trial .. first_trial + trials − 1).
       table: material table (default: the shipped fitted table).
-      params: traced parameters (default ExploreParams()); `noise`/`max_touches` override fields.
+      params: traced parameters (default ExploreParams()), or a parameter file
+        (`hapjax.studies.params_file`: its traced values, reading and policy; the other
+        arguments, when given, win); `noise`/`max_touches` override fields.
       reading: how π_tar sees unvisited voxels: a name of `hapjax.model.readings.readings()`
         (default 'nearest') or 'FILE.py:NAME'; `fill` is its older name ('nearest'|'prior').
       policy: the next-touch rule (`hapjax.model.policies`; default 'pi_tar', the paper's).
@@ -145,6 +147,16 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     # the name is static pytree data: the kernel never reads it, so blank it for the kernel and
     # let every scenario of one shape share one compile
     sc_kernel = dataclasses.replace(sc, name="")
+    if params is not None and not isinstance(params, ExploreParams):
+        from hapjax.studies import params_file
+
+        values = params_file.as_values(params)
+        _, static = params_file.split(values)
+        params = params_file.explore_params(values)
+        if fill is None:
+            reading = static.get("reading") if reading is None else reading
+        policy = static.get("policy") if policy is None else policy
+        tie = static.get("tie") if tie is None else tie
     params = params or ExploreParams()
     if noise is not None:
         params = params.replace(noise=float(noise))

@@ -110,9 +110,15 @@ def _check_keys(doc: dict, allowed, where: str) -> None:
             raise HapjaxError(f"{where}: unknown key {k!r} (allowed: {', '.join(allowed)})")
 
 
-def parse_study(doc: dict, source: str = "study") -> Study:
-    """Validate a parsed study document into sweep specs (no files read, nothing written)."""
+def parse_study(doc: dict, source: str = "study", params=None) -> Study:
+    """Validate a parsed study document into sweep specs (no files read, nothing written).
+
+    `params`: a parameter file (`hapjax.studies.params_file`) whose values every explore
+    sub-study takes for the names it neither sets nor varies."""
+    from hapjax.studies import params_file
     from hapjax.studies.sweep import check_int, make_spec
+
+    values = params_file.as_values(params)
 
     _check_keys(doc, TOP_KEYS, source)
     subs_doc = doc.get("studies")
@@ -126,6 +132,14 @@ def parse_study(doc: dict, source: str = "study") -> Study:
                               "'-' (it names a folder)")
         if not isinstance(sub, dict):
             raise HapjaxError(f"{where}: must be a mapping with keys {', '.join(SUB_KEYS)}")
+        if sub.get("method") == "cmaes":      # a fit runs its own sweeps (hapjax.studies.fit)
+            from hapjax.studies.fit import parse_method
+
+            try:
+                subs.append(SubStudy(name=name, spec=None, chunk=None, method=parse_method(sub, doc, values)))
+            except HapjaxError as e:
+                raise HapjaxError(f"{where}: {e}") from None
+            continue
         _check_keys(sub, SUB_KEYS, where)
         if "study" not in sub:
             raise HapjaxError(f"{where}: missing key 'study' (allowed: explore, confusion)")
@@ -147,11 +161,15 @@ def parse_study(doc: dict, source: str = "study") -> Study:
             if design is not None and not isinstance(design, str):
                 raise HapjaxError(f"design={design!r} must be a CSV file path")
             if "method" in sub:
+                if sub["study"] == "explore":
+                    settings = params_file.settings_with(values, settings, skip=sub.get("parameters") or ())
                 method, sets, design = _global(sub, settings, seed)
             else:
                 extra = [k for k in sub if k in METHOD_ONLY]
                 if extra:
-                    raise HapjaxError(f"{extra[0]!r} needs 'method' (sobol or morris)")
+                    raise HapjaxError(f"{extra[0]!r} needs 'method' (sobol, morris or cmaes)")
+                if sub["study"] == "explore":
+                    sets, design = params_file.sweep_inputs(values, sets, design, "explore")
             spec = make_spec(sub["study"], kw["trials"], sets, scenarios=kw["scenarios"],
                              materials=kw["materials"], seed=seed, outputs=outputs, design=design,
                              streams="common" if kw["streams"] is None else kw["streams"])
@@ -190,8 +208,8 @@ def _global(sub: dict, settings: dict, seed: int):
     return m, [], (names, rows)
 
 
-def load_study(path) -> Study:
-    return parse_study(read_yaml(path), str(path))
+def load_study(path, params=None) -> Study:
+    return parse_study(read_yaml(path), str(path), params)
 
 
 def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinator=None,
@@ -216,6 +234,9 @@ def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinato
     pi, pc = join(coordinator, num_processes, process_id)
     plans = []
     for sub in study.subs:
+        if getattr(sub.method, "runs_itself", False):     # a fit: its own sweeps, planned as it runs
+            plans.append((sub, None))
+            continue
         try:
             plan = plan_sweep(sub.spec, sub.chunk)
         except HapjaxError as e:
@@ -226,20 +247,22 @@ def prepare_study(study: Study, out=None, overwrite: bool = False, *, coordinato
     import hapjax
 
     config = {"format": STUDY_FORMAT, "hapjax": hapjax.__version__, "name": study.name,
-              "studies": {sub.name: plan.config for sub, plan in plans}}
+              "studies": {sub.name: plan.config if plan else sub.method.config() for sub, plan in plans}}
     top = ChunkStore(out, config, n_chunks=0, process_index=pi, process_count=pc)
     top.check(overwrite)
     runs = []
     for sub, plan in plans:
-        store = ChunkStore(out / sub.name, plan.config, n_chunks=len(plan.chunks),
-                           chunk_size=plan.chunk, process_index=pi, process_count=pc)
+        store = (ChunkStore(out / sub.name, sub.method.config(), n_chunks=0, process_index=pi, process_count=pc)
+                 if plan is None else
+                 ChunkStore(out / sub.name, plan.config, n_chunks=len(plan.chunks),
+                            chunk_size=plan.chunk, process_index=pi, process_count=pc))
         store.check(overwrite)
         runs.append((sub, plan, store))
     return top, runs
 
 
 def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
-              coordinator=None, num_processes=None, process_id=None) -> Path:
+              coordinator=None, num_processes=None, process_id=None, params=None) -> Path:
     """Validate, run (or resume) every sub-study of a study file; returns the study folder.
 
     `coordinator`, `num_processes`, `process_id`: split every sub-study's chunks over several
@@ -248,13 +271,17 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
     from hapjax.studies.sweep import execute
 
     t0 = time.time()
-    study = load_study(path)
+    study = load_study(path, params)
     top, runs = prepare_study(study, out, overwrite, coordinator=coordinator,
                               num_processes=num_processes, process_id=process_id)
     top.prepare(overwrite)
     walls = {}
     for sub, plan, store in runs:
         t1 = time.time()
+        if plan is None:
+            sub.method.run(store, quiet=quiet, overwrite=overwrite)
+            walls[sub.name] = round(time.time() - t1, 3)
+            continue
         execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name)
         if sub.method is not None and store.process_index == 0:
             from hapjax.studies.sensitivity import finish
@@ -265,10 +292,15 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
 
             plot_against_paper(store.out / "results.csv", store.out / "l_vs_gamma_per_l.png")
         walls[sub.name] = round(time.time() - t1, 3)
+    fits = [(sub.name, store.out) for sub, plan, store in runs if plan is None]
+    if fits and top.process_index == 0:
+        from hapjax.studies.fit import finish_study
+
+        finish_study(top.out, fits)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(
             top.hash, None, time.time() - t0,
             {"study_file": str(path), "sub_wall_time_s": walls, "processes": top.process_count,
-             "sub_seeds": {sub.name: plan.spec.seed for sub, plan, _ in runs}}))
+             "sub_seeds": {sub.name: plan.spec.seed if plan else sub.method.seed for sub, plan, _ in runs}}))
     runner.barrier(f"hapjax-study-{top.hash[:12]}", top.process_count)
     return top.out

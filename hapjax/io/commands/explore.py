@@ -20,13 +20,18 @@ def register(sub):
     p.add_argument("--trials", type=int, default=10)
     p.add_argument("--reading", metavar="NAME", help="reading of unvisited voxels (default nearest): %(readings)s")
     p.add_argument("--fill", choices=("nearest", "prior"), help="the older name of --reading (nearest, prior)")
-    p.add_argument("--policy", default="pi_tar", metavar="NAME",
+    p.add_argument("--policy", default=None, metavar="NAME",
                    help="next-touch rule (default pi_tar, the paper's): %(policies)s")
     p.add_argument("--u-sigma", type=float, default=None, help="σ of nearest-decay and decay-omega (default 1.25)")
-    p.add_argument("--tie", default="first", metavar="RULE", help="argmax tie rule (default first): %(ties)s")
-    p.add_argument("--noise", type=float, default=0.0, help="λ, sensor noise (Table II: 0)")
+    p.add_argument("--tie", default=None, metavar="RULE", help="argmax tie rule (default first): %(ties)s")
+    p.add_argument("--noise", type=float, default=None, help="λ, sensor noise (Table II: 0)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-touches", type=int, default=100)
+    p.add_argument("--max-touches", type=int, default=None, help="touch limit per trial (default 100)")
+    p.add_argument("--params", metavar="FILE.yaml",
+                   help="parameter file: traced parameters, reading and policy (e.g. a fit's best.yaml); "
+                        "--set and the flags above win over it")
+    p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="sets",
+                   help="one parameter of `hapjax sweep --list-params` for this run (repeatable)")
     p.add_argument("--materials", metavar="FILE", help="material table (default: shipped fitted table)")
     p.add_argument("--chunk", type=int, default=None,
                    help="trials per compiled batch (default 256 on the window kernel, 4096 on the generic kernel)")
@@ -51,15 +56,22 @@ def run(args):
 
     if args.trials < 1:
         raise HapjaxError(f"trials={args.trials} must be ≥ 1")
-    PARAMS["noise"].parse(args.noise)
-    PARAMS["tie"].parse(args.tie)
-    args.policy = PARAMS["policy"].parse(args.policy)
-    if args.reading is not None:
-        args.reading = PARAMS["reading"].parse(args.reading)
-    PARAMS["max_touches"].parse(args.max_touches)
-    from hapjax.model.params import ExploreParams
+    from hapjax.studies import params_file
 
-    params = ExploreParams() if args.u_sigma is None else ExploreParams(u_sigma=PARAMS["u_sigma"].parse(args.u_sigma))
+    # defaults < --params FILE < --set NAME=VALUE < the flags of this command
+    flags = {"noise": args.noise, "tie": args.tie, "policy": args.policy, "reading": args.reading,
+             "fill": args.fill, "max_touches": args.max_touches, "u_sigma": args.u_sigma}
+    given = params_file.parse_params({k: v for k, v in flags.items() if v is not None}, "")
+    values = params_file.merge(params_file.as_values(args.params), params_file.parse_assignments(args.sets),
+                               given)
+    _, static = params_file.split(values)
+    args.policy = static.get("policy", PARAMS["policy"].default)
+    args.tie = static.get("tie", PARAMS["tie"].default)
+    args.reading = static.get("reading")
+    args.fill = None
+    params = params_file.explore_params(values)
+    args.noise = float(params.noise)
+    args.max_touches = int(params.max_touches)
     table = load_table(args.materials)
     sc = load_scenario(args.scenario, table, start=args.start, task=args.task)
     from hapjax.engine.runner import check_out_folder
@@ -87,7 +99,8 @@ def run(args):
     summ = run_.summary()
     summ.update(scenario=sc.name, reading=reading, policy=args.policy, fill=reading, tie=args.tie,
                 noise=args.noise, seed=args.seed, max_touches=args.max_touches,
-                u_sigma=float(params.u_sigma))
+                u_sigma=float(params.u_sigma),
+                params={k: float(v) for k, v in vars(run_.params).items()}, params_file=args.params)
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
     figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)")

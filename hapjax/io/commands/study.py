@@ -11,6 +11,8 @@ def register(sub):
                                    "Rerun the same command to resume after an interruption.")
     p.add_argument("file", metavar="FILE.yaml", help="study file")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the file's 'out:')")
+    p.add_argument("--params", metavar="FILE.yaml",
+                   help="parameter file: values for every explore sub-study's names it does not set or vary")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true", help="replace another run in the folder")
     from hapjax.io.commands.sweep import add_process_args
@@ -22,7 +24,7 @@ def register(sub):
 def run(args):
     from hapjax.studies.study_file import run_study
 
-    out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite,
+    out = run_study(args.file, out=args.out, quiet=args.quiet, overwrite=args.overwrite, params=args.params,
                     coordinator=args.coordinator, num_processes=args.num_processes,
                     process_id=args.process_id)
     if not args.quiet:

@@ -47,6 +47,8 @@ def register(sub):
     p.add_argument("--design", metavar="FILE.csv",
                    help="explicit settings instead of --set: a header of parameter names, one row "
                         "per setting (names not given keep their defaults)")
+    p.add_argument("--params", metavar="FILE.yaml",
+                   help="parameter file: values for the names the sweep does not vary (e.g. a fit's best.yaml)")
     p.add_argument("--seed", default="0", help="base seed (default 0)")
     p.add_argument("--streams", default="common", choices=STREAMS,
                    help="random numbers: 'common' (default: trial t of every setting draws the same numbers) "
@@ -81,8 +83,15 @@ def run(args):
     scen = None
     if args.scenario:
         scen = [s.strip() for a in args.scenario for s in a.split(",")]
-    spec = make_spec(args.study, args.trials, [parse_set(s) for s in args.sets], scenarios=scen,
-                     materials=args.materials, seed=args.seed, design=args.design, streams=args.streams)
+    sets, design = [parse_set(s) for s in args.sets], args.design
+    if args.params:
+        from hapjax.studies import params_file
+        from hapjax.studies.sweep import check_study
+
+        sets, design = params_file.sweep_inputs(params_file.load_params(args.params), sets, design,
+                                                check_study(args.study))
+    spec = make_spec(args.study, args.trials, sets, scenarios=scen,
+                     materials=args.materials, seed=args.seed, design=design, streams=args.streams)
     plan, store = prepare_sweep(spec, args.out, args.chunk, args.overwrite, coordinator=procs[0],
                                 num_processes=procs[1], process_id=procs[2])
     out = execute(plan, store, overwrite=args.overwrite, quiet=args.quiet, desc="sweep")
