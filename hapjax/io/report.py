@@ -240,6 +240,9 @@ def render(cfg, results: dict, out_dir=None) -> str:
         L.append("![Fig. 7 nearest](figures/fig7_scenarios_nearest.png) ![Fig. 7 prior](figures/fig7_scenarios_prior.png)\n")
 
     L += _why_l_section(results.get("ladder"), out_dir)
+    from hapjax.io.report_fit import fit_section
+
+    L += fit_section(out_dir)
 
     L.append("## Model figures\n")
     L.append("![Fig. 8](figures/fig8_model.png)\n")

@@ -317,7 +317,8 @@ class SweepEvaluator:
     def __init__(self, m: FitMethod, quiet: bool = False):
         self.m, self.quiet = m, quiet
 
-    def _sweep(self, folder: Path, rows: list[dict], trials: int, seed: int, outputs, desc) -> list[dict]:
+    def _sweep(self, folder: Path, rows: list[dict], trials: int, seed: int, outputs, desc,
+               chunk=None) -> list[dict]:
         from hapjax.studies.sweep import execute, make_spec, prepare_sweep
 
         m = self.m
@@ -325,7 +326,7 @@ class SweepEvaluator:
         design = (names, [tuple(r[n] for n in m.names) + tuple(v for _, v in m.fixed) for r in rows])
         spec = make_spec("explore", trials, scenarios=list(m.scenarios), materials=m.materials, seed=seed,
                          outputs=outputs, design=design, streams=m.streams)
-        plan, store = prepare_sweep(spec, folder, m.chunk)
+        plan, store = prepare_sweep(spec, folder, m.chunk if chunk is None else chunk)
         # a sweep that finished (its provenance is written last) is read back, not rewritten
         store.check()
         finished = ((folder / "provenance.json").exists() and (folder / "results.csv").exists()
@@ -340,8 +341,13 @@ class SweepEvaluator:
         return _means_of(results, self.m.scenarios, len(rows))
 
     def validate(self, folder: Path, row: dict) -> list[dict]:
-        return self._sweep(folder, [row], self.m.validation_trials, self.m.validation_seed,
-                           ["results", "trials"], "validation")
+        from hapjax.studies.sweep import DEFAULT_CHUNKS
+
+        m = self.m
+        # the generations' chunk shape (one scenario's population), so that no new compile is needed
+        chunk = min(m.chunk or DEFAULT_CHUNKS["explore"], m.population * m.trials)
+        return self._sweep(folder, [row], m.validation_trials, m.validation_seed, ["results", "trials"],
+                           "validation", chunk)
 
 
 def throughput(folder: Path) -> dict | None:

@@ -46,6 +46,7 @@ class ReproduceConfig:
     animate: bool = True
     default_fill: str = "nearest"
     chunk: int = 256
+    params: tuple = ()                   # (name, value) of a parameter file: the explore stage's traced values
 
     @staticmethod
     def quick(seed: int = 0) -> "ReproduceConfig":
@@ -168,7 +169,7 @@ def stage_explore(cfg, out: Path, table, log) -> dict:
         for name in SCENARIOS:
             t0 = time.time()
             run = simulate(name, cfg.explore_trials, table=table, fill=fill, seed=cfg.seed, chunk=cfg.chunk,
-                           trace=True, progress=log.progress)
+                           trace=True, progress=log.progress, params=dict(cfg.params) or None)
             dt = time.time() - t0
             d = out / "explore" / fill / name
             _atomic_write(d / "trials.csv", run.trials_csv())

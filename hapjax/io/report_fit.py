@@ -1,0 +1,132 @@
+"""REPORT.md's "Can the paper's model give the paper's Table II?", from a Table II fit's folder.
+
+The section is computed from the study folder `studies/table2_fit/` under the report's folder
+(`hapjax study studies/table2_fit.yaml`, `hapjax.studies.fit`): per reading its best
+configuration, that configuration's validation (fresh trials, another seed) beside the paper's
+six Table II means, how many of the paper's standard errors away each is, and whether its paths
+still follow the edge. Nothing here is written by hand: without the folder the section says
+how to make it.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+FIT_DIR = Path("studies") / "table2_fit"
+#: |z| at or below this is "within the paper's noise" (a 95 % band of its ten-trial means)
+Z_OK = 2.0
+#: the paper's claim for its paths (Section V): Γ/l below 1 cm in every scenario
+EDGE_CM = 1.0
+SCENARIOS = ("I", "II", "III")
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _fits(folder: Path) -> list[tuple[str, Path]]:
+    """(sub-study name, folder) of every finished fit (a validation.csv beside its history)."""
+    if not folder.is_dir():
+        return []
+    return [(p.name, p) for p in sorted(folder.iterdir())
+            if (p / "validation.csv").exists() and (p / "history.csv").exists() and (p / "best.yaml").exists()]
+
+
+def _changed(best: dict) -> str:
+    """The best configuration's numbers that differ from the paper's (SPEC defaults)."""
+    from hapjax.model.settings import PARAMS
+
+    out = []
+    for k, v in best.items():
+        if k in ("reading", "policy", "tie") or k not in PARAMS:
+            continue
+        d = PARAMS[k].default
+        if isinstance(v, float) and abs(v - float(d)) > 1e-9 * max(1.0, abs(float(d))):
+            out.append(f"{k} {v:.4g} ({float(d):g})")
+    return ", ".join(out) or "the paper's parameters"
+
+
+def fit_section(out_dir) -> list[str]:
+    """The section's Markdown lines (`out_dir`: the folder REPORT.md is written to)."""
+    L = ["## Can the paper's model give the paper's Table II?\n"]
+    folder = None if out_dir is None else Path(out_dir) / FIT_DIR
+    fits = _fits(folder) if folder is not None else []
+    if not fits:
+        L.append("A CMA-ES fit of the model's free numbers to the paper's six Table II means "
+                 "(`hapjax study studies/table2_fit.yaml`, written to `studies/table2_fit/` under this "
+                 "folder) answers it; it has not been run into this folder.\n")
+        return L
+    from hapjax.studies.fit import best_of, read_history
+    from hapjax.studies.params_file import load_params
+
+    L.append("For each reading of unvisited voxels, CMA-ES (pycma) fitted the eight π_tar parameters, the "
+             "stop rule's coverage fraction and the reading's σ where it has one "
+             "([studies/table2_fit.yaml](../studies/table2_fit.yaml)) to the paper's six Table II means, in the "
+             "paper's standard errors (its σ / √10; Γ/l's printed σ floored at 0.05). The best configuration "
+             "was then run on fresh trials (another seed); those numbers are below, each with z = (ours − "
+             f"paper) / paper's standard error. *Follows the edge*: mean Γ/l under {EDGE_CM:g} cm in all "
+             "three scenarios (the paper's claim for its paths).\n")
+    L.append("| reading | trials | I: l | I: Γ/l | II: l | II: Γ/l | III: l | III: Γ/l | Σ z² | follows the edge |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
+    from hapjax.studies.simulate import PAPER_MEANS
+
+    L.append("| **paper** | 10 | " + " | ".join(f"{PAPER_MEANS[s]['l']} | {PAPER_MEANS[s]['gamma_per_l']}"
+                                              for s in SCENARIOS) + " | | |")
+    summary, configs = [], []
+    for name, p in fits:
+        val = {(r["scenario"], r["quantity"]): r for r in _rows(p / "validation.csv")}
+        if not all((s, q) in val for s in SCENARIOS for q in ("l", "gamma_per_l")):
+            continue
+        cells, zs = [], {}
+        for s in SCENARIOS:
+            for q, nd in (("l", 1), ("gamma_per_l", 3)):
+                r = val[s, q]
+                z = float(r["z"])
+                zs[s, q] = z
+                cells.append(f"{float(r['mean']):.{nd}f} ({z:+.1f})")
+        gpl = [float(val[s, "gamma_per_l"]["mean"]) for s in SCENARIOS]
+        edge = all(g < EDGE_CM for g in gpl)
+        total = sum(z * z for z in zs.values())
+        trials = val["I", "l"]["trials"]
+        L.append(f"| `{name}` | {trials} | " + " | ".join(cells) + f" | {total:.1f} | {'yes' if edge else 'no'} |")
+        hist = read_history(p / "history.csv")
+        best = load_params(p / "best.yaml")
+        summary.append((name, total, zs, edge, len(hist), best_of(hist)))
+        configs.append(f"- `{name}` ({len(hist)} configurations evaluated, best objective "
+                       f"{float(best_of(hist)['objective']):.1f} on the fit's own trials): {_changed(best)}; "
+                       f"[best.yaml]({FIT_DIR.as_posix()}/{name}/best.yaml), "
+                       f"[validation.csv]({FIT_DIR.as_posix()}/{name}/validation.csv).")
+    if not summary:
+        return L[:1] + ["The fit folder holds no finished validation.\n"]
+    L.append("\nEach cell: the validated mean (its z in brackets). The best configuration of each reading, "
+             "the numbers that moved from the paper's (default in brackets):\n")
+    L += configs
+    L.append("")
+    ok = [s for s in summary if all(abs(z) <= Z_OK for z in s[2].values())]
+    if ok:
+        names = ", ".join(f"`{s[0]}`" for s in ok)
+        L.append(f"**Yes**: {names} matches all six means within {Z_OK:g} of the paper's standard errors"
+                 + (" and its paths follow the edge." if all(s[3] for s in ok) else
+                    ", though not every one of them follows the edge.")
+                 + " SPEC's default reading should be weighed against it: the paper's Table II is within "
+                   "reach of the model read that way.\n")
+    else:
+        close = min(summary, key=lambda s: s[1])
+        zl = sum(z * z for (sc, q), z in close[2].items() if q == "l")
+        zg = sum(z * z for (sc, q), z in close[2].items() if q == "gamma_per_l")
+        worst = max(close[2].items(), key=lambda kv: abs(kv[1]))
+        L.append(f"**No configuration found matches all six within {Z_OK:g} standard errors.** The closest is "
+                 f"`{close[0]}` (Σ z² = {close[1]:.1f}: {zl:.1f} from l, {zg:.1f} from Γ/l); what gives way is "
+                 f"{'l' if zl > zg else 'Γ/l'}, the furthest being Scenario {worst[0][0]}'s "
+                 f"{'l' if worst[0][1] == 'l' else 'Γ/l'} at {worst[1]:+.1f} standard errors.\n")
+    L.append("Every configuration each fit evaluated, per scenario, with the paper's ten trials and each "
+             "reading's best fit (the region each reading can attain), and the fits' convergence:\n")
+    for s in SCENARIOS:
+        if (folder / f"region_{s}.png").exists():
+            L.append(f"![region {s}]({FIT_DIR.as_posix()}/region_{s}.png)")
+    if (folder / "convergence.png").exists():
+        L.append(f"![convergence]({FIT_DIR.as_posix()}/convergence.png)")
+    L.append("")
+    return L
