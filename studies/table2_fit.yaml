@@ -15,12 +15,9 @@
 # its last finished generation; the same seed writes the same bytes.
 #
 # Budget: 16 members × 80 generations × 3 scenarios × 16 trials = 61,440 trials per reading
-# (about 4 M touches at l ≈ 70), then 3 × 1,000 validation trials. Measured on this 2-core machine
-# while five other jobs shared it (a scaled-down copy: 8 members, 3 generations, 8 trials):
-# `nearest` (window kernel) 9,000 touches/s, `nearest-decay` (generic kernel) 1,600 touches/s,
-# after a first-generation compile of about 50 s. At those rates the file takes about 3 hours; on
-# the machine alone (about 5× the CPU share), about 40 minutes. Each reading's provenance.json
-# records the touches/s of its own run.
+# (a few million touches), then 3 × 1,000 validation trials; sized from the touches/s of a
+# scaled-down copy of this file on the 2-core machine (docs/fit.md "Budget"). Each reading's
+# provenance.json records the touches/s of its own run.
 name: table2_fit
 out: results/studies/table2_fit
 seed: 0

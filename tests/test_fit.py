@@ -329,3 +329,13 @@ def test_report_section_is_computed_from_the_fit_folder(tmp_path):
     (folder / "near" / "validation.csv").unlink()                       # only `long` left: the answer is no
     text = "\n".join(fit_section(tmp_path))
     assert "No configuration found matches" in text and "what gives way is l" in text
+
+
+def test_params_file_and_fit_import_without_jax():
+    import subprocess
+    import sys
+
+    code = ("import sys; import hapjax.studies.params_file, hapjax.studies.fit, hapjax.io.report_fit; "
+            "assert 'jax' not in sys.modules, 'jax imported'")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
+    assert r.returncode == 0, r.stderr

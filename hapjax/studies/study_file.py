@@ -21,7 +21,9 @@ A study file (see `studies/noise.yaml`)::
 A sub-study may give `design: FILE.csv` (explicit settings, `hapjax.studies.sweep.design`)
 instead of `settings`, or be a global sensitivity study (`method: sobol` or `morris`, with
 `parameters`, `base_samples`, `metrics`, … — `hapjax.studies.sensitivity`, `studies/global.yaml`):
-SALib draws the design, the sweep runs it, and the indices are written beside its results.
+SALib draws the design, the sweep runs it, and the indices are written beside its results; or
+a fit of Table II (`method: cmaes`, `hapjax.studies.fit`, `studies/table2_fit.yaml`), which runs
+one sweep per generation into its folder.
 
 Every sub-study is validated (keys, parameter names, types, ranges, files) and every output
 folder checked before anything is written. The study folder holds `config.yaml` (all sub-study
