@@ -27,7 +27,7 @@ def _panel(ax, sc: str, runs: dict, colour: dict) -> None:
     for lab, (rows, best) in runs.items():
         l = np.array([float(r[f"{sc}_l"]) for r in rows])
         g = np.array([float(r[f"{sc}_gamma_per_l"]) for r in rows])
-        ax.scatter(l, g, s=6, alpha=0.25, color=colour[lab], lw=0, label=f"{_short(lab)}: evaluated")
+        ax.scatter(l, g, s=10, alpha=0.4, color=colour[lab], lw=0, label=f"{_short(lab)}: evaluated")
         ax.scatter([float(best[f"{sc}_l"])], [float(best[f"{sc}_gamma_per_l"])], s=140, marker="*",
                    color=colour[lab], edgecolor="k", lw=0.8, zorder=5, label=f"{_short(lab)}: best fit")
     p = paper_table2()[sc]
@@ -35,7 +35,8 @@ def _panel(ax, sc: str, runs: dict, colour: dict) -> None:
     ax.scatter([PAPER_MEANS[sc]["l"]], [PAPER_MEANS[sc]["gamma_per_l"]], s=90, marker="P", color="k",
                zorder=6, label="paper, mean")
     ax.set_xlabel("mean l (touches)")
-    ax.set_ylabel("mean Γ/l (cm)")
+    ax.set_ylabel("mean Γ/l (cm; log above 0.1)")
+    ax.set_yscale("symlog", linthresh=0.1, linscale=0.5)
     ax.set_title(f"Scenario {sc}")
     ax.grid(alpha=0.3)
 
@@ -62,7 +63,7 @@ def plot_region_per_scenario(runs: dict, scenarios, out) -> list[Path]:
         fig, ax = plt.subplots(figsize=(6.4, 4.8))
         _panel(ax, sc, runs, colour)
         ax.legend(fontsize=7, loc="best", ncol=2)
-        ax.set_title(f"Scenario {sc}: what each reading can attain (all configurations evaluated)")
+        ax.set_title(f"Scenario {sc}: every configuration each fit evaluated")
         fig.tight_layout()
         p = Path(out) / f"region_{sc}.png"
         fig.savefig(p, dpi=120)
@@ -81,6 +82,7 @@ def plot_convergence(hists: dict, path) -> Path:
         ax.plot(gens, np.minimum.accumulate(per), color=colour[lab], lw=2, label=f"{_short(lab)}: best so far")
         ax.plot(gens, per, color=colour[lab], lw=0.8, ls=":", label=f"{_short(lab)}: best of the generation")
     ax.set_yscale("log")
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_xlabel("generation")
     ax.set_ylabel("objective: Σ z² of the six Table II means")
     ax.set_title("CMA-ES convergence")
