@@ -54,8 +54,8 @@ def parse_params(doc, where: str = "parameters") -> dict:
                 raise
             raise HapjaxError(f"{where}: {e}") from None
     if "fill" in out and "reading" in out and out["fill"] != out["reading"]:
-        raise HapjaxError(f"{where}: fill={out['fill']!r} and reading={out['reading']!r} disagree "
-                          "(fill is the older name of reading)")
+        raise HapjaxError(f"{where + ': ' if where else ''}fill={out['fill']!r} and reading={out['reading']!r} "
+                          "disagree (fill is the older name of reading)")
     return out
 
 
