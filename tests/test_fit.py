@@ -339,3 +339,19 @@ def test_params_file_and_fit_import_without_jax():
             "assert 'jax' not in sys.modules, 'jax imported'")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 0, r.stderr
+
+
+def test_reproduce_takes_params(tmp_path, capsys, monkeypatch):
+    import hapjax.studies.reproduce as rp
+
+    seen = {}
+    monkeypatch.setattr(rp, "reproduce", lambda out, cfg, quiet=False: seen.update(cfg=cfg))
+    p = tmp_path / "p.yaml"
+    p.write_text("beta_S_b: 2.0\nreading: nearest\n")
+    assert main(["reproduce", "--quick", "--params", str(p), "--out", str(tmp_path / "r")]) == 0
+    assert seen["cfg"].params == (("beta_S_b", 2.0),) and seen["cfg"].explore_trials == 32
+    assert rp.ReproduceConfig.quick().stage_hash("explore") != seen["cfg"].stage_hash("explore")
+    p.write_text("reading: nearest-decay\n")
+    assert main(["reproduce", "--params", str(p), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "explore --params" in err and err.count("\n") == 1

@@ -466,7 +466,8 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
     note = (f"The best of {len(evaluated)} configurations of a CMA-ES fit of the paper's Table II "
             f"(generation {best_row['generation']}, member {best_row['member']}):\n"
             f"objective {best_row['objective']} (sum of six squared z-scores, {m.trials} trials a member).\n"
-            "hapjax explore --params best.yaml --scenario II --trials 1000 --out DIR")
+            f"hapjax explore --params best.yaml --scenario II --trials {m.validation_trials} --seed "
+            f"{m.validation_seed} --out DIR  # the validation's trials")
     runner.atomic_write_text(out / BEST, dump_params(best, note))
     val = ev.validate(out / "validation", best)
     runner.atomic_write_text(out / VALIDATION, validation_csv(val, targets))
