@@ -168,22 +168,25 @@ class FitMethod:
         return u
 
     def options(self) -> dict:
-        """pycma's options (its `seed` must not be 0, which pycma reads as "from the clock")."""
+        """pycma's options (its `seed` must not be 0, which pycma reads as "from the clock"; a
+        population whose objectives tie — every member stopped at max_touches, say — is
+        tolerated for 5 generations before pycma stops)."""
         return {"seed": self.seed + 1, "popsize": self.population, "bounds": [0.0, 1.0],
                 "maxiter": self.generations, "verbose": -9, "verb_log": 0, "verb_disp": 0,
-                "verb_filenameprefix": "", "CMA_stds": None}
+                "verb_filenameprefix": "", "tolflatfitness": 5}
 
     def config(self) -> dict:
         import cma
 
         return {"method": METHOD, "optimizer": f"pycma {cma.__version__} CMAEvolutionStrategy",
                 "parameters": {n: list(b) for n, b in zip(self.names, self.bounds)},
-                "scales": {n: ("linear" if _offset(n) is None else f"log(x - {_offset(n):g})")
-                           for n in self.names},
+                "scales": {n: ("linear" if _offset(n) is None else "log(x)" if _offset(n) == 0
+                               else f"log(x - {_offset(n):g})") for n in self.names},
                 "fixed": {k: v for k, v in self.fixed}, "scenarios": list(self.scenarios),
                 "trials": self.trials, "population": self.population,
                 "generations": self.generations, "sigma0": self.sigma0, "seed": self.seed,
-                "pycma_seed": self.seed + 1, "streams": self.streams, "chunk": self.chunk,
+                "pycma_options": {k: v for k, v in self.options().items() if not k.startswith("verb")},
+                "pycma_randn": "numpy.random.default_rng(seed).standard_normal", "streams": self.streams, "chunk": self.chunk,
                 "materials": self.materials or "default",
                 "objective": "sum over scenarios I-III of ((mean - paper mean) / (paper sd / sqrt(10)))^2 "
                              "for l and gamma_per_l; paper sd of gamma_per_l floored at 0.05",
