@@ -25,6 +25,21 @@ class Drawer:
 
         return plot_indices(m, rows, path, title=title)
 
+    def fit_region(self, runs, scenarios, path):
+        from hapjax.io.plots.fit import plot_region
+
+        return plot_region(runs, scenarios, path)
+
+    def fit_region_per_scenario(self, runs, scenarios, out):
+        from hapjax.io.plots.fit import plot_region_per_scenario
+
+        return plot_region_per_scenario(runs, scenarios, out)
+
+    def fit_convergence(self, histories, path):
+        from hapjax.io.plots.fit import plot_convergence
+
+        return plot_convergence(histories, path)
+
     def readings_vs_paper(self, results_csv, path):
         from hapjax.io.plots.readings import plot_against_paper
 

@@ -207,8 +207,9 @@ class FitMethod:
             out[n] = float(v) if PARAMS[n].kind == "float" else v
         return out
 
-    def run(self, store, quiet: bool = False, overwrite: bool = False) -> dict:
-        """Run (or resume) the fit into `store.out` (a study's sub-study folder)."""
+    def run(self, store, quiet: bool = False, overwrite: bool = False, draw=None) -> dict:
+        """Run (or resume) the fit into `store.out` (a study's sub-study folder); `draw` draws its
+        figures (`hapjax.io.draw.DRAW`; None: data only)."""
         if store.process_count > 1:
             raise HapjaxError(f"method {METHOD} runs in one process (its generations follow one another)")
         state = store.check(overwrite)
@@ -216,7 +217,7 @@ class FitMethod:
             for name in (HISTORY, BEST, VALIDATION):
                 (store.out / name).unlink(missing_ok=True)
         store.prepare(overwrite)
-        return run_fit(self, store.out, quiet=quiet, config_hash=store.hash)
+        return run_fit(self, store.out, quiet=quiet, config_hash=store.hash, draw=draw)
 
 
 def parse_method(sub: dict, doc: dict, values: dict | None = None) -> FitMethod:
@@ -411,8 +412,9 @@ def _csv(header, rows) -> str:
 
 # ============================================================================ the fit
 
-def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash: str | None = None) -> dict:
-    """Run (or resume) a CMA-ES fit into folder `out`.
+def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash: str | None = None,
+            draw=None) -> dict:
+    """Run (or resume) a CMA-ES fit into folder `out` (`draw`: its figures' drawer, None: none).
 
     Args:
       evaluator: `generation(folder, g, rows) -> [{scenario: {q: mean}}]` and `validate(folder,
@@ -474,11 +476,10 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
     runner.atomic_write_text(out / BEST, dump_params(best, note))
     val = ev.validate(out / "validation", best)
     runner.atomic_write_text(out / VALIDATION, validation_csv(val, targets))
-    from hapjax.io.plots.fit import plot_convergence, plot_region
-
     rows_ = [dict(zip(header, r)) for r in evaluated]
-    plot_region({_label(m): (rows_, best_row)}, m.scenarios, out / "region.png")
-    plot_convergence({_label(m): rows_}, out / "convergence.png")
+    if draw is not None:
+        draw.fit_region({_label(m): (rows_, best_row)}, m.scenarios, out / "region.png")
+        draw.fit_convergence({_label(m): rows_}, out / "convergence.png")
     if config_hash is not None:
         extra = {"generations": n_gen, "generations_computed_by_this_run": ran,
                  "evaluations": len(evaluated), "best_objective_per_generation": [_num(x) for x in best_per_gen]}
@@ -526,11 +527,12 @@ def validation_csv(results: list[dict], targets: dict) -> str:
 
 # ============================================================================ after a study
 
-def finish_study(out, fits: list[tuple[str, Path]]) -> None:
+def finish_study(out, fits: list[tuple[str, Path]], draw=None) -> None:
     """The study's figures across its fits: `region_SCENARIO.png` (every evaluated configuration
-    of each fit, the paper's trials, each fit's best) and `convergence.png`."""
-    from hapjax.io.plots.fit import plot_convergence, plot_region_per_scenario
-
+    of each fit, the paper's trials, each fit's best) and `convergence.png`, drawn by `draw`
+    (`hapjax.io.draw.DRAW`; None: none)."""
+    if draw is None:
+        return
     runs, scen = {}, None
     for name, folder in fits:
         hist = read_history(Path(folder) / HISTORY)
@@ -538,8 +540,8 @@ def finish_study(out, fits: list[tuple[str, Path]]) -> None:
             runs[name] = (hist, best_of(hist))
             scen = [h[:-len("_covered")] for h in hist[0] if h.endswith("_covered")]
     if runs:
-        plot_region_per_scenario(runs, scen, Path(out))
-        plot_convergence({k: v[0] for k, v in runs.items()}, Path(out) / "convergence.png")
+        draw.fit_region_per_scenario(runs, scen, Path(out))
+        draw.fit_convergence({k: v[0] for k, v in runs.items()}, Path(out) / "convergence.png")
 
 
 def best_of(hist: list[dict]) -> dict:

@@ -288,7 +288,7 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
     for sub, plan, store in runs:
         t1 = time.time()
         if plan is None:
-            sub.method.run(store, quiet=quiet, overwrite=overwrite)
+            sub.method.run(store, quiet=quiet, overwrite=overwrite, draw=draw)
             walls[sub.name] = round(time.time() - t1, 3)
             continue
         execute(plan, store, overwrite=overwrite, quiet=quiet, desc=sub.name, draw=draw)
@@ -303,7 +303,7 @@ def run_study(path, out=None, quiet: bool = False, overwrite: bool = False, *,
     if fits and top.process_index == 0:
         from hapjax.studies.fit import finish_study
 
-        finish_study(top.out, fits)
+        finish_study(top.out, fits, draw=draw)
     if top.process_index == 0:
         runner.write_provenance(top.out, runner.provenance(
             top.hash, None, time.time() - t0,
