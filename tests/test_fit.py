@@ -305,7 +305,9 @@ def test_report_section_is_computed_from_the_fit_folder(tmp_path):
 
     assert "has not been run" in "\n".join(fit_section(tmp_path))
     folder = tmp_path / "studies" / "table2_fit"
-    fit.run_fit(method(generations=12), folder / "near", evaluator=FakeModel())
+    from hapjax.io.draw import DRAW
+
+    fit.run_fit(method(generations=12), folder / "near", evaluator=FakeModel(), draw=DRAW)
 
     class Off(FakeModel):                                              # l 30 % long whatever the parameters
         def means(self, row):
@@ -314,8 +316,8 @@ def test_report_section_is_computed_from_the_fit_folder(tmp_path):
                 out[sc]["l"] = 1.3 * PAPER_MEANS[sc]["l"]
             return out
 
-    fit.run_fit(method(generations=3), folder / "long", evaluator=Off())
-    fit.finish_study(folder, [("near", folder / "near"), ("long", folder / "long")])
+    fit.run_fit(method(generations=3), folder / "long", evaluator=Off(), draw=DRAW)
+    fit.finish_study(folder, [("near", folder / "near"), ("long", folder / "long")], draw=DRAW)
     assert (folder / "region_II.png").exists() and (folder / "convergence.png").exists()
     text = "\n".join(fit_section(tmp_path))
     assert "| `near` | 1000 |" in text and "| `long` | 1000 |" in text
@@ -345,7 +347,7 @@ def test_reproduce_takes_params(tmp_path, capsys, monkeypatch):
     import hapjax.studies.reproduce as rp
 
     seen = {}
-    monkeypatch.setattr(rp, "reproduce", lambda out, cfg, quiet=False: seen.update(cfg=cfg))
+    monkeypatch.setattr(rp, "reproduce", lambda out, cfg, quiet=False, **kw: seen.update(cfg=cfg))
     p = tmp_path / "p.yaml"
     p.write_text("beta_S_b: 2.0\nreading: nearest\n")
     assert main(["reproduce", "--quick", "--params", str(p), "--out", str(tmp_path / "r")]) == 0
