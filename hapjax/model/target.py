@@ -13,6 +13,10 @@ from jax.scipy.special import betaln, xlogy
 
 #: Each map is clipped to [EPS, 1 − EPS] before its Beta log-density (SPEC, π_tar "Target").
 EPS = 1e-6
+#: The clip in log space: log x and log(1 − x) each clipped to [LOG_EPS, LOG_1M_EPS] is x
+#: clipped to [EPS, 1 − EPS] (rounded once, from float64, not formed from a float32 1 − EPS).
+LOG_EPS = math.log(EPS)
+LOG_1M_EPS = math.log1p(-EPS)
 #: Ω is kept on this grid (see `omega`).
 OMEGA_GRID = 2.0**20
 
@@ -45,6 +49,48 @@ def inhibition(d, alpha, beta):
     d = jnp.clip(d, 0.0, 1.0)
     logf = xlogy(alpha - 1.0, d) + xlogy(beta - 1.0, 1.0 - d) + log_theta(alpha, beta)
     return 1.0 - jnp.exp(logf)
+
+
+def log_inhibition_terms(d2, shape, alpha, beta):
+    """(log I, log(1 − I)) at squared voxel distances d2 from ô, I from eq:inhibition_level_cell_v,
+    computed in log space: what P(I|O) reads (`log_beta_of_logs`), never I itself.
+
+    1 − I = Θ f with f = d^(α−1)(1−d)^(β−1), so log(1 − I) = (α−1) log d + (β−1) log(1 − d)
+    + log Θ exactly, and log I = log(1 − exp(log(1 − I))) (`log1mexp`). In float32, I itself
+    keeps only a digit or two of 1 − I near I = 1 (1 − I ~ 1e-6 against an ulp of 6e-8), which
+    (b − 1)·log(1 − I) with b < 1 turns into differences of 1e-3 (issue 24).
+
+    1 − d is formed as (d_max² − d2) / (d_max (d_max + √d2)), whose numerator is an exact
+    integer: full relative precision up to the far corner, where it is exactly 0 (1 − d from a
+    rounded d can be 1 ulp there instead, which gives 1 − I ≈ 10^(−7(β−1)), not 0).
+
+    Args:
+      d2: squared distances ‖v − ô‖² in voxels² (exact integers in float32), any shape.
+      shape: the grid (static), for d_max.
+      alpha, beta: inhibition shape parameters (paper: 1.01, 9).
+
+    Returns:
+      (log I, log(1 − I)), each the shape of d2; unclipped (log I = 0 at log(1 − I) = −∞).
+    """
+    d2 = jnp.asarray(d2, jnp.float32)
+    D2 = float(sum((s - 1) ** 2 for s in shape))
+    dm = d_max(shape)
+    r = jnp.sqrt(d2)
+    log_1m = (xlogy(alpha - 1.0, r / dm)
+              + xlogy(beta - 1.0, jnp.maximum(D2 - d2, 0.0) / (dm * (dm + r)))
+              + log_theta(alpha, beta))
+    # log f ≤ log f_max: a rounding above it would put 1 − I above 1
+    log_1m = jnp.minimum(log_1m, 0.0)
+    return log1mexp(log_1m), log_1m
+
+
+def log1mexp(x):
+    """log(1 − exp(x)) for x ≤ 0 at full precision: log(−expm1(x)) near 0, log1p(−exp(x)) below
+    −log 2 (Mächler 2012); −∞ at x = 0, 0 at x = −∞."""
+    x = jnp.minimum(x, 0.0)
+    near = x > -math.log(2.0)
+    return jnp.where(near, jnp.log(-jnp.expm1(jnp.where(near, x, -1.0))),
+                     jnp.log1p(-jnp.exp(jnp.where(near, -1.0, x))))
 
 
 def uncertainty(log_post):
@@ -166,25 +212,39 @@ def saliency_of_flat(flat, strides):
 def log_beta(x, a, b, log_norm=None):
     """log of the Beta(a, b) density at x clipped to [EPS, 1 − EPS].
 
-    Used for P(I|O) = B(1, 2.5), P(U|O) = B(4, 1), P(S|O,T) = B(3, 1) (paper Sec. V-C).
-    `log_norm` is betaln(a, b) when the caller has it already: a kernel computes it once per
-    trial instead of at every touch (its three lgammas are dozens of small XLA kernels, each
-    compiled apart, at every call site inside a loop). The same bits either way.
+    Used for P(U|O) = B(4, 1) and P(S|O,T) = B(3, 1) (paper Sec. V-C), whose maps float32
+    holds at both ends (SPEC "Numerics"); P(I|O) = B(1, 2.5) reads I from log space instead
+    (`log_inhibition_terms`). `log_norm` is betaln(a, b) when the caller has it already: a
+    kernel computes it once per trial instead of at every touch (its three lgammas are dozens of
+    small XLA kernels, each compiled apart, at every call site inside a loop). The same bits
+    either way.
     """
-    x = jnp.asarray(x, jnp.float32)
-    lo = jnp.clip(x, EPS, 1.0 - EPS)
-    # log(1 − x) with the clip applied to 1 − x itself: in float32, 1 − 1e-6 rounds to
-    # 0.99999899864, whose complement is 1.0014e-6, not 1e-6. For x ≥ 0.5, 1 − x is exact
-    # (Sterbenz), so clip and log it directly; below 0.5 log1p(−x) keeps full precision.
-    log1m = jnp.where(x >= 0.5, jnp.log(jnp.clip(1.0 - x, EPS, 0.5)), jnp.log1p(-lo))
-    return (a - 1.0) * jnp.log(lo) + (b - 1.0) * log1m - _norm(a, b, log_norm)
+    x = jnp.clip(jnp.asarray(x, jnp.float32), 0.0, 1.0)
+    # log(1 − x): for x ≥ 0.5, 1 − x is exact (Sterbenz), so log it directly; below 0.5
+    # log1p(−x) keeps full precision
+    log1m = jnp.where(x >= 0.5, jnp.log(jnp.where(x >= 0.5, 1.0 - x, 0.5)), jnp.log1p(-jnp.minimum(x, 0.5)))
+    return log_beta_of_logs(jnp.log(x), log1m, a, b, log_norm)
+
+
+def log_beta_of_logs(log_x, log_1mx, a, b, log_norm=None):
+    """log of the Beta(a, b) density from log x and log(1 − x), the clip to [EPS, 1 − EPS]
+    applied in log space (each log clipped to [LOG_EPS, LOG_1M_EPS]).
+
+    (a − 1)·log x + (b − 1)·log(1 − x) − log B(a, b): the density of the paper's likelihoods
+    P(I|O), P(U|O), P(S|O,T) (Sec. V-C, eq:equationMain's factors). Taking the logs as inputs
+    lets a map that sits within a few ulps of 0 or 1 in float32 (I near 1) be scored from the
+    digits it has in log space.
+    """
+    lx = jnp.clip(log_x, LOG_EPS, LOG_1M_EPS)
+    l1 = jnp.clip(log_1mx, LOG_EPS, LOG_1M_EPS)
+    return (a - 1.0) * lx + (b - 1.0) * l1 - _norm(a, b, log_norm)
 
 
 def log_beta_b1(x, a, b, log_norm=None):
     """`log_beta` where b = 1: the (b − 1)·log(1 − x) term is then exactly 0 and is skipped
     (a third of the logarithms). Bitwise equal to `log_beta` at b = 1; wrong for any other b."""
-    lo = jnp.clip(jnp.asarray(x, jnp.float32), EPS, 1.0 - EPS)
-    return (a - 1.0) * jnp.log(lo) - _norm(a, b, log_norm)
+    lx = jnp.clip(jnp.log(jnp.clip(jnp.asarray(x, jnp.float32), 0.0, 1.0)), LOG_EPS, LOG_1M_EPS)
+    return (a - 1.0) * lx - _norm(a, b, log_norm)
 
 
 def _norm(a, b, log_norm):

@@ -65,12 +65,13 @@ def max_sq_distance(shape) -> int:
 def log_inhibition(params: ExploreParams, shape, d2, log_norm=None):
     """log P(I|O) at squared voxel distances d2 from ô, I from eq:inhibition_level_cell_v.
 
-    Every kernel takes log P(I|O) from here (as tables), so all get the same bits. `log_norm`:
-    betaln of P(I|O)'s parameters, if the caller has it (`target.log_beta`).
+    Every kernel takes log P(I|O) from here (as tables, or at the dense kernel's distances), so
+    all get the same bits. I enters in log space (`target.log_inhibition_terms`), never as a
+    float32 I near 1. `log_norm`: betaln of P(I|O)'s parameters, if the caller has it
+    (`target.log_beta`).
     """
-    d = jnp.sqrt(jnp.asarray(d2, jnp.float32)) / tar.d_max(shape)
-    return tar.log_beta(tar.inhibition(d, params.alpha, params.beta), params.beta_I_a, params.beta_I_b,
-                        log_norm)
+    log_I, log_1mI = tar.log_inhibition_terms(d2, shape, params.alpha, params.beta)
+    return tar.log_beta_of_logs(log_I, log_1mI, params.beta_I_a, params.beta_I_b, log_norm)
 
 
 def log_inhibition_table(params: ExploreParams, shape):

@@ -15,6 +15,7 @@ from hapjax.engine.kernels.common import (
     _select,
     _touch_common,
     flat_index,
+    log_inhibition,
     unflatten,
 )
 from hapjax.model import perception as per
@@ -69,9 +70,11 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     S = tar.saliency(Om_fill.reshape(shape)).reshape(-1)
     lastc = coords[last]
     dv = coords - lastc
-    d = jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape)
-    I = tar.inhibition(d, params.alpha, params.beta)
-    return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
+    d2 = jnp.sum(dv * dv, axis=-1)                                 # exact integers
+    I = tar.inhibition(jnp.sqrt(d2) / tar.d_max(shape), params.alpha, params.beta)   # for display
+    score = (log_inhibition(params, shape, d2) + tar.log_beta(U, params.beta_U_a, params.beta_U_b)
+             + tar.log_beta(S, params.beta_S_a, params.beta_S_b))
+    return I, U, Om_fill, S, score
 
 
 def _k_nearest(d2, visit_time, k):
@@ -126,8 +129,8 @@ def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, conf
     maps = as_maps(get_reading(config.reading)(x, params))
     S = policy_saliency(maps.omega, maps.S, shape, config.policy)
     dv = (x.coords - x.coords[last]).astype(jnp.float32)
-    I = tar.inhibition(jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape), params.alpha, params.beta)
-    return pick(params, config, shape, tar.log_beta(I, params.beta_I_a, params.beta_I_b), maps.omega, maps.U, S,
+    LI = log_inhibition(params, shape, jnp.sum(dv * dv, axis=-1))
+    return pick(params, config, shape, LI, maps.omega, maps.U, S,
                 x.visited, covered, scenario.benchmark.reshape(-1), x.coords, last, key, j)
 
 
