@@ -13,7 +13,7 @@ import functools
 import math
 
 import numpy as np
-from scipy import ndimage, optimize, stats
+from scipy import ndimage, optimize, special, stats
 
 #: every map is clipped to [EPS, 1 − EPS] before its Beta log-density (SPEC, π_tar "Target")
 EPS = 1e-6
@@ -339,3 +339,64 @@ def numpy_trial(table_arrays, materials, start, task, params=None, fill="nearest
     return dict(path=path, l=len(path), gamma=g, gamma_per_l=gl,
                 covered=coverage(path, bench) >= stop_cov, samples=np.array(samples).reshape(-1, 2),
                 exhausted=exhausted, tie_follows=tie_follows, max_gap=max_gap)
+
+
+def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill="nearest"):
+    """Score each touch of a recorded trial against the float64 argmax: the same maps as `maps`
+    (readings 'nearest' and 'prior'), kept incrementally and with the Beta and normal densities
+    written out (SciPy's per-call overhead dominated), so that a 100-touch trial replays in a
+    fraction of a second.
+
+    Args:
+      path: (l, 3) the voxels touched, in order; samples: (l, 2) the (e, c) sensed at each.
+
+    Returns:
+      (gaps, best): for touch j = 1 … l − 1, gaps[j − 1] = max_v score(v) − score(v_j), with the
+      maps after touches 0 … j − 1 (≥ 0; 0 where v_j is a maximum), and best[j − 1] the flat
+      index of the lowest-index maximum.
+    """
+    materials = np.asarray(materials)
+    shape = materials.shape
+    V = materials.size
+    a, b = int(task[0]), int(task[1])
+    t = {k: np.asarray(table_arrays[k], np.float64) for k in ("mu_E", "sigma_E", "mu_C", "sigma_C")}
+    N = len(t["mu_E"])
+    xyz = coords(shape)
+    flat = [int(np.ravel_multi_index(tuple(int(q) for q in p), shape)) for p in np.asarray(path)]
+
+    def log_density(x, a_, b_):        # `log_beta` without SciPy's overhead
+        x = np.clip(x, EPS, 1.0 - EPS)
+        return (a_ - 1.0) * np.log(x) + (b_ - 1.0) * np.log1p(-x) - special.betaln(a_, b_)
+
+    # log P(I|O) as a function of the squared distance (exact integers)
+    D2 = int(np.sum((np.array(shape) - 1) ** 2))
+    I_of_d2 = inhibition(np.sqrt(np.arange(D2 + 1, dtype=np.float64)) / d_max(shape),
+                         param(params, "alpha"), param(params, "beta"))
+    LI_of_d2 = log_density(I_of_d2, param(params, "beta_I_a"), param(params, "beta_I_b"))
+    aU, bU = param(params, "beta_U_a"), param(params, "beta_U_b")
+    aS, bS = param(params, "beta_S_a"), param(params, "beta_S_b")
+    loglik = np.zeros((V, N))
+    LU = np.full(V, float(log_density(1.0, aU, bU)))
+    Om = np.full(V, 0.5)
+    owner = np.full(V, -1, np.int64)
+    mind = np.full(V, np.iinfo(np.int64).max)
+    gaps, best = [], []
+    for j, v in enumerate(flat):
+        if j >= 1:
+            d2 = np.sum((xyz - xyz[flat[j - 1]]) ** 2, axis=-1)
+            S = saliency((Om[owner] if fill == "nearest" else Om).reshape(shape)).reshape(-1)
+            sc = LI_of_d2[d2] + LU + log_density(S, aS, bS)
+            gaps.append(float(sc.max() - sc[v]))
+            best.append(argmax_first(sc))
+        e, c = samples[j]
+        loglik[v] += (-0.5 * ((e - t["mu_E"]) / t["sigma_E"]) ** 2 - np.log(t["sigma_E"])
+                      - 0.5 * ((c - t["mu_C"]) / t["sigma_C"]) ** 2 - np.log(t["sigma_C"]))
+        p = np.exp(loglik[v] - loglik[v].max())
+        p /= p.sum()
+        q = p[p > 0]
+        LU[v] = log_density(-np.sum(q * np.log(q)) / math.log(N), aU, bU)
+        Om[v] = (1.0 - (p[b] - p[a])) / 2.0
+        d2v = np.sum((xyz - xyz[v]) ** 2, axis=-1)
+        closer = d2v < mind                  # strict: equidistant keeps the earlier visit
+        owner, mind = np.where(closer, v, owner), np.where(closer, d2v, mind)
+    return np.array(gaps), np.array(best, np.int64)
