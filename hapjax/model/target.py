@@ -60,9 +60,10 @@ def log_inhibition_terms(d2, shape, alpha, beta):
     keeps only a digit or two of 1 − I near I = 1 (1 − I ~ 1e-6 against an ulp of 6e-8), which
     (b − 1)·log(1 − I) with b < 1 turns into differences of 1e-3 (issue 24).
 
-    1 − d is formed as (d_max² − d2) / (d_max (d_max + √d2)), whose numerator is an exact
-    integer: full relative precision up to the far corner, where it is exactly 0 (1 − d from a
-    rounded d can be 1 ulp there instead, which gives 1 − I ≈ 10^(−7(β−1)), not 0).
+    log(1 − d) is log1p(−d) for d < 1/2, else the log of (d_max² − d2) / (d_max (d_max + √d2)),
+    whose numerator is an exact integer: full relative precision up to the far corner, where it
+    is exactly 0 (1 − d from a rounded d can be 1 ulp there instead, which gives
+    1 − I ≈ 10^(−7(β−1)), not 0).
 
     Args:
       d2: squared distances ‖v − ô‖² in voxels² (exact integers in float32), any shape.
@@ -76,9 +77,13 @@ def log_inhibition_terms(d2, shape, alpha, beta):
     D2 = float(sum((s - 1) ** 2 for s in shape))
     dm = d_max(shape)
     r = jnp.sqrt(d2)
-    log_1m = (xlogy(alpha - 1.0, r / dm)
-              + xlogy(beta - 1.0, jnp.maximum(D2 - d2, 0.0) / (dm * (dm + r)))
-              + log_theta(alpha, beta))
+    d = r / dm
+    # log(1 − d): log1p(−d) below 1/2 (d's own rounding, 1 ulp, is then all the error), else
+    # the log of the exact-numerator form
+    near = d < 0.5
+    log_1md = jnp.where(near, jnp.log1p(-jnp.where(near, d, 0.0)),
+                        jnp.log(jnp.maximum(D2 - d2, 0.0) / (dm * (dm + r))))
+    log_1m = xlogy(alpha - 1.0, d) + jnp.where(beta == 1.0, 0.0, (beta - 1.0) * log_1md) + log_theta(alpha, beta)
     # log f ≤ log f_max: a rounding above it would put 1 − I above 1
     log_1m = jnp.minimum(log_1m, 0.0)
     return log1mexp(log_1m), log_1m
