@@ -28,8 +28,9 @@ from hapjax.model.params import ExploreParams
 from hapjax.studies.simulate import simulate
 
 TOL = 1e-4          # log units: the chosen voxel's float64 score is within TOL of the float64 max
-H = 100             # the paper's touch limit: the issue's replay and the property test share a compile
-TRIALS = 2          # per scenario and reading, in each example
+H = 40              # touch limit and
+TRIALS = 4          # trials per scenario and reading of the property test: test_explore's (H, B),
+                    # so that in one pytest process both share one compile per reading
 FILLS = ("nearest", "prior")
 NAMES = ("I", "II", "III")
 DEFAULTS = ExploreParams()
@@ -72,34 +73,42 @@ def off_argmax(table, run, params, fill):
 
 
 def test_issue_24_vector_replays_against_float64(table):
-    """The issue's vector: every touch of its three trials is the float64 argmax (within TOL; in
-    fact within 1e-6 since log P(I|O) is formed in log space)."""
-    run = simulate("I", trials=3, seed=5, table=table, params=ISSUE_24, fill="nearest", max_touches=H,
-                   trace=True, chunk=4)
+    """The issue's vector, its three trials to the paper's 100 touches: every touch is the float64
+    argmax within TOL (in fact within 1e-6 since log P(I|O) is formed in log space)."""
+    run = simulate("I", trials=3, seed=5, table=table, params=ISSUE_24, fill="nearest", max_touches=100,
+                   trace=True)
     n, bad = off_argmax(table, run, ISSUE_24, "nearest")
     assert n == int(np.sum(run.l)) - 3 and not bad, bad
 
 
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(u=st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8), seed=st.integers(0, 2**20))
-def test_box_touches_are_float64_argmax(table, u, seed):
-    """Over the 0.1×–10× box: TRIALS trials on each scenario under both readings, every touch
+def check_box(table, u, seed, trials, horizon):
+    """`trials` trials of each scenario under both readings at the box's point u, every touch
     within TOL of the float64 argmax (ties aside: a touch within TOL of the maximum passes)."""
     p = box_params(u)
     for fill in FILLS:
         for name in NAMES:
-            run = simulate(name, trials=TRIALS, seed=seed, table=table, params=p, fill=fill, max_touches=H,
-                           trace=True, chunk=TRIALS)
+            run = simulate(name, trials=trials, seed=seed, table=table, params=p, fill=fill,
+                           max_touches=horizon, trace=True)
             n, bad = off_argmax(table, run, p, fill)
-            assert n > 0 and not bad, (p, name, fill, bad[:5])
+            assert n > 0 and not bad, (p, seed, name, fill, bad[:5])
+
+
+BOX = st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8)
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(u=BOX, seed=st.integers(0, 2**20))
+def test_box_touches_are_float64_argmax(table, u, seed):
+    """Over the 0.1×–10× box: 5 vectors × 3 scenarios × 2 readings × 4 trials of ≤ 40 touches."""
+    check_box(table, u, seed, TRIALS, H)
 
 
 @pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(u=st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8), seed=st.integers(0, 2**20))
+@given(u=BOX, seed=st.integers(0, 2**20))
 def test_box_touches_are_float64_argmax_long(table, u, seed):
-    """`test_box_touches_are_float64_argmax` with twelve times the examples (-m slow)."""
-    test_box_touches_are_float64_argmax.hypothesis.inner_test(table, u, seed)
+    """The same to the paper's 100 touches, 60 vectors × 3 scenarios × 2 readings × 2 trials (-m slow)."""
+    check_box(table, u, seed, 2, 100)
 
 
 # ---------------------------------------------------------------- the log-space terms themselves
