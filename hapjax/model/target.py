@@ -261,7 +261,8 @@ def log_target_posterior(I, U, S, params):
     """log P(O | t, s, i, u) up to a constant: sum of the three Beta log-densities, eq:equationMain.
 
     P(t) is constant and dropped. `params` carries beta_I_a, beta_I_b, beta_U_a, beta_U_b,
-    beta_S_a, beta_S_b.
+    beta_S_a, beta_S_b. This form takes I as a float32 map (tests, plots); the kernels score
+    log P(I|O) from log space instead (`engine.kernels.common.log_inhibition`, SPEC "Numerics").
     """
     return (log_beta(I, params.beta_I_a, params.beta_I_b)
             + log_beta(U, params.beta_U_a, params.beta_U_b)
