@@ -239,10 +239,13 @@ def policy_inputs(params, shape, omega, U, S, I, LI, x: ReadingInputs, covered_p
     """The PolicyInputs of one trial after touch `j` (`key`: the trial's key). `S`, `I` and `LI`
     may be None: S then zeros unless `reads` names S or LS, I and LI from ô's distances."""
     S = jnp.zeros_like(omega) if S is None else S
-    if I is None:
+    if I is None or LI is None:
+        # I of eq:inhibition_level_cell_v in log space, at exact integer squared distances (as the
+        # kernels' tables): a policy that reads neither costs nothing (XLA drops it)
         dv = (x.coords - x.coords[x.last]).astype(jnp.float32)
-        I = tar.inhibition(jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape), params.alpha, params.beta)
-    LI = tar.log_beta(I, params.beta_I_a, params.beta_I_b) if LI is None else LI
+        log_I, log_1mI = tar.log_inhibition_terms(jnp.sum(dv * dv, axis=-1), shape, params.alpha, params.beta)
+        I = jnp.exp(log_I) if I is None else I
+        LI = tar.log_beta_of_logs(log_I, log_1mI, params.beta_I_a, params.beta_I_b) if LI is None else LI
     LU = tar.log_beta(U, params.beta_U_a, params.beta_U_b)
     LS = tar.log_beta(S, params.beta_S_a, params.beta_S_b) if reads & {"S", "LS"} else jnp.zeros_like(LU)
     return PolicyInputs(omega=omega, U=U, S=S, I=I, LI=LI, LU=LU, LS=LS, visited=x.visited,

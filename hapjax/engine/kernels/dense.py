@@ -15,6 +15,7 @@ from hapjax.engine.kernels.common import (
     _select,
     _touch_common,
     flat_index,
+    log_inhibition,
     unflatten,
 )
 from hapjax.model import perception as per
@@ -70,9 +71,11 @@ def dense_maps(table, scenario, params, loglik, visit_time, last, config):
     S = tar.saliency(Om_fill.reshape(shape)).reshape(-1)
     lastc = coords[last]
     dv = coords - lastc
-    d = jnp.sqrt(jnp.sum(dv * dv, axis=-1)) / tar.d_max(shape)
-    I = tar.inhibition(d, params.alpha, params.beta)
-    return I, U, Om_fill, S, tar.log_target_posterior(I, U, S, params)
+    d2 = jnp.sum(dv * dv, axis=-1)                                 # exact integers
+    I = tar.inhibition(jnp.sqrt(d2) / tar.d_max(shape), params.alpha, params.beta)   # for display
+    score = (log_inhibition(params, shape, d2) + tar.log_beta(U, params.beta_U_a, params.beta_U_b)
+             + tar.log_beta(S, params.beta_S_a, params.beta_S_b))
+    return I, U, Om_fill, S, score
 
 
 def _k_nearest(d2, visit_time, k):
@@ -126,7 +129,9 @@ def dense_next(scenario, params, loglik, visit_time, last, covered, key, j, conf
     x = dense_inputs(scenario, loglik, visit_time, last, config.horizon, kept_nearest(config.reading))
     maps = as_maps(get_reading(config.reading)(x, params))
     S = policy_saliency(maps.omega, maps.S, shape, config.policy)
-    return pick(params, config, shape, None, maps.omega, maps.U, S, x, covered, scenario.benchmark.reshape(-1),
+    dv = (x.coords - x.coords[last]).astype(jnp.float32)
+    LI = log_inhibition(params, shape, jnp.sum(dv * dv, axis=-1))
+    return pick(params, config, shape, LI, maps.omega, maps.U, S, x, covered, scenario.benchmark.reshape(-1),
                 key, j)
 
 
