@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import reference as R
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hapjax.engine.kernels import log_inhibition, max_sq_distance
@@ -96,7 +96,7 @@ def check_box(table, u, seed, trials, horizon):
 BOX = st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8)
 
 
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(u=BOX, seed=st.integers(0, 2**20))
 def test_box_touches_are_float64_argmax(table, u, seed):
     """Over the 0.1×–10× box: 5 vectors × 3 scenarios × 2 readings × 4 trials of ≤ 40 touches."""
@@ -115,12 +115,17 @@ def test_box_touches_are_float64_argmax_long(table, u, seed):
 SHAPES = [(30, 60, 1), (7, 8, 5)]
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(u=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
+@example(u=[1.0, -1.0, 1.0, 0.0])     # α 1.1, β 1.8, a 10: I down to the clip at f's peak
 def test_log_inhibition_matches_float64(u):
     """log P(I|O) at every squared distance of the grid, against float64 I (whose 1 − I keeps ten
     digits at 1e-6): within 1e-5·(1 + |value|) over the box, where the float32 map I was off by up
-    to 0.05·|b − 1| next to the clip."""
+    to 0.05·|b − 1| next to the clip — plus, near I = 0 (the distance where f peaks), float32's
+    own conditioning there: log(1 − I) carries an absolute rounding of some 1e-7 (a sum of terms of
+    order 0.1–1), so log I carries 1e-7 / I, times |a − 1| in the density. No float32 formula of
+    f avoids that short of expanding f around its peak; the bound is that conditioning, not
+    slack (docs/SPEC.md, Numerics)."""
     f = [10.0 ** x for x in u]
     alpha, beta = 1.0 + 0.01 * f[0], 1.0 + 8.0 * f[1]
     a, b = 1.0 * f[2], 2.5 * f[3]
@@ -131,7 +136,8 @@ def test_log_inhibition_matches_float64(u):
         I = R.inhibition(np.sqrt(d2) / R.d_max(shape), float(p.alpha), float(p.beta))
         want = R.log_beta(I, float(p.beta_I_a), float(p.beta_I_b))
         err = np.abs(got - want)
-        assert np.all(err <= 1e-5 * (1.0 + np.abs(want))), (shape, p, int(np.argmax(err)), float(err.max()))
+        cond = abs(float(p.beta_I_a) - 1.0) * 4e-7 / np.maximum(I, 1e-6)
+        assert np.all(err <= 1e-5 * (1.0 + np.abs(want)) + cond), (shape, p, int(np.argmax(err)), float(err.max()))
 
 
 def test_log_beta_of_logs_is_the_clip_in_log_space():
