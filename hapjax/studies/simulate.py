@@ -19,6 +19,7 @@ from importlib import resources
 import jax
 import numpy as np
 
+from hapjax.engine import cache
 from hapjax.engine.devices import (
     batch_mesh,
     device_count,
@@ -26,7 +27,7 @@ from hapjax.engine.devices import (
     replicate,
     shard_batch,
 )
-from hapjax.engine.kernels import broadcast_params, run_batch, trial_keys, unflatten
+from hapjax.engine.kernels import broadcast_params, trial_keys, unflatten
 from hapjax.errors import HapjaxError
 from hapjax.model.materials import MaterialTable, default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
@@ -167,7 +168,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         p, keys = broadcast_params(params, len(pad)), trial_keys(seed, pad, setting)
         if mesh is not None:
             p, keys = shard_batch((p, keys), mesh)
-        res = run_batch(tab, scn, p, keys, config, trace, kernel, mesh)
+        res = cache.run_batch(tab, scn, p, keys, config, trace, kernel, mesh)   # loads a kept executable
         res = jax.tree_util.tree_map(lambda x, n=n: np.asarray(x)[:n], res)
         check_finite_maps(res, config, cid)
         parts.append(res)

@@ -73,7 +73,7 @@ class Executor:
         import jax
         import jax.numpy as jnp
 
-        from hapjax.engine import kernels as explore
+        from hapjax.engine import cache
         from hapjax.model.params import ExploreConfig
         from hapjax.studies.simulate import check_finite_maps
 
@@ -84,7 +84,7 @@ class Executor:
         keys = _keys2(p.spec.seed, sid, t)
         params, keys = shard_batch((params, keys), self.mesh)
         config = ExploreConfig(reading, tie=tie, horizon=p.horizon, policy=policy)
-        res = explore.run_batch(self.table, self.scenarios[sc], params, keys, config=config, mesh=self.mesh)
+        res = cache.run_batch(self.table, self.scenarios[sc], params, keys, config=config, mesh=self.mesh)
         check_finite_maps(jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res), config, t[:n])
         return {"l": np.asarray(res.l, np.int32)[:n],
                 "gamma": np.asarray(res.gamma, np.float32)[:n],
