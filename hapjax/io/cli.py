@@ -76,6 +76,11 @@ def enable_compilation_cache() -> str | None:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:
         return None
+    if "jax" not in sys.modules:
+        # JAX reads these when it is imported: a command that never needs JAX never imports it
+        os.environ["JAX_COMPILATION_CACHE_DIR"] = str(path)
+        os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.5"
+        return str(path)
     import jax
 
     jax.config.update("jax_compilation_cache_dir", str(path))

@@ -9,8 +9,6 @@ import os
 import sys
 from pathlib import Path
 
-from hapjax.errors import HapjaxError
-
 
 def register(sub):
     p = sub.add_parser("explore", help="run exploration trials of a scenario (Table II, Fig. 7)")
@@ -44,14 +42,18 @@ def _write(path: Path, text: str):
 
 
 def run(args):
-    from hapjax.io.plots.explore import figure_scenarios, plot_path
+    from hapjax.io import checks
+
+    # what needs neither JAX nor the model first: a user's mistake is answered at once
+    checks.at_least_one(args.trials, "trials")
+    checks.materials_file(args.materials)
+    checks.scenario_file(args.scenario)
+    checks.out_folder(args.out)
     from hapjax.model.materials import load_table
     from hapjax.model.params import PARAMS
     from hapjax.model.scenarios import load_scenario
     from hapjax.studies.simulate import simulate, table2_rows
 
-    if args.trials < 1:
-        raise HapjaxError(f"trials={args.trials} must be ≥ 1")
     PARAMS["noise"].parse(args.noise)
     PARAMS["max_touches"].parse(args.max_touches)
     from hapjax.model.params import ExploreParams
@@ -87,6 +89,8 @@ def run(args):
                 u_sigma=float(params.u_sigma))
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
+    from hapjax.io.plots.explore import figure_scenarios, plot_path
+
     figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(3.4, 5))
