@@ -1,5 +1,15 @@
-"""JAX configuration for the whole test suite, set once before jax is imported anywhere."""
+"""JAX configuration for the whole test suite, set once before jax is imported anywhere.
+
+`HAPJAX_TEST_COMPILES=1 python -m pytest ...` also prints, at the end, the tests that spent the
+most time tracing, lowering and compiling (JAX's own compile events), and how many XLA compiles
+each ran: where the suite's time goes. `HAPJAX_TEST_COMPILES=FILE` also appends a line per test
+to FILE as it finishes (wall, trace, lower, compile seconds, compiles, test).
+"""
 import os
+import time
+from collections import defaultdict
+
+import pytest
 
 # Two host devices so sharding tests can run on a CPU-only machine; float32 everywhere.
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
@@ -10,3 +20,46 @@ os.environ.setdefault("HAPJAX_CACHE", "off")
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", False)
+
+_EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace",
+           "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+           "/jax/core/compile/backend_compile_duration": "compile"}
+_COMPILES = defaultdict(lambda: defaultdict(float))
+_CURRENT = ["(collection)"]
+
+
+def _listener(event, duration, **_):
+    what = _EVENTS.get(event)
+    if what:
+        c = _COMPILES[_CURRENT[0]]
+        c[what] += duration
+        if what == "compile":
+            c["n"] += 1
+
+
+if os.environ.get("HAPJAX_TEST_COMPILES"):
+    jax.monitoring.register_event_duration_secs_listener(_listener)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item, nextitem):
+        _CURRENT[0] = item.nodeid
+        t0 = time.perf_counter()
+        yield
+        c = _COMPILES[item.nodeid]
+        c["wall"] += time.perf_counter() - t0
+        log = os.environ.get("HAPJAX_TEST_COMPILES")
+        if log not in ("1", "yes", "true"):          # a file name: one line per test, as they finish
+            with open(log, "a") as f:
+                f.write(f"{c['wall']:.2f}\t{c['trace']:.2f}\t{c['lower']:.2f}\t{c['compile']:.2f}\t"
+                        f"{int(c['n'])}\t{item.nodeid}\n")
+
+    def pytest_terminal_summary(terminalreporter):
+        tr = terminalreporter
+        rows = sorted(_COMPILES.items(), key=lambda kv: -(kv[1]["trace"] + kv[1]["lower"] + kv[1]["compile"]))
+        tot = {k: sum(c[k] for c in _COMPILES.values()) for k in ("wall", "trace", "lower", "compile", "n")}
+        tr.write_sep("=", "JAX trace / lower / compile per test (HAPJAX_TEST_COMPILES)")
+        tr.write_line(f"all: wall {tot['wall']:.1f} s, trace {tot['trace']:.1f} s, lower {tot['lower']:.1f} s, "
+                      f"XLA compile {tot['compile']:.1f} s in {int(tot['n'])} compiles")
+        for nodeid, c in rows[:40]:
+            tr.write_line(f"{c['wall']:7.1f} s wall {c['trace']:6.1f} trace {c['lower']:6.1f} lower "
+                          f"{c['compile']:6.1f} compile {int(c['n']):4d} n  {nodeid}")

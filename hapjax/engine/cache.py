@@ -29,6 +29,7 @@ import os
 import pickle
 import sys
 import tempfile
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
@@ -42,8 +43,23 @@ _MEMORY: dict[str, object] = {}      # key -> jax.stages.Compiled, for this proc
 stats = {"memory": 0, "disk": 0, "compiled": 0, "jit": 0, "last": None}
 
 
+_OFF = [0]                           # > 0 inside `off()`
+
+
+@contextmanager
+def off():
+    """Within this block the cache is neither read nor written (`hapjax bench` times cold compiles)."""
+    _OFF[0] += 1
+    try:
+        yield
+    finally:
+        _OFF[0] -= 1
+
+
 def cache_root() -> Path | None:
     """$HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax (~/.cache/hapjax); None when HAPJAX_CACHE=off."""
+    if _OFF[0]:
+        return None
     where = os.environ.get("HAPJAX_CACHE")
     if where and where.strip().lower() in OFF:
         return None

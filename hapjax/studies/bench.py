@@ -52,8 +52,32 @@ def _machine() -> dict:
 
 
 def _peak_rss_mb() -> float:
+    """The process's resident high-water mark (MB): since the last `_reset_peak_rss`, where Linux
+    can reset it (/proc/self/clear_refs), else since the process started."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
     kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
+
+
+def _reset_peak_rss() -> None:
+    """Start a new high-water mark at the current resident size (Linux), so that each row's peak
+    is its own, not the running maximum of the rows before it."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def _peak_of(fn, *args, **kwargs):
+    """(fn(*args, **kwargs), the peak resident MB while it ran)."""
+    _reset_peak_rss()
+    out = fn(*args, **kwargs)
+    return out, _peak_rss_mb()
 
 
 def _load_reference(root: Path | None):
@@ -68,14 +92,18 @@ def _load_reference(root: Path | None):
     return None
 
 
-def _interleaved(fns: dict, repeats: int, progress=None) -> dict:
-    """Time each callable `repeats` times, round-robin; returns {name: [seconds]}."""
+def _interleaved(fns: dict, repeats: int, progress=None, peaks: dict | None = None) -> dict:
+    """Time each callable `repeats` times, round-robin; returns {name: [seconds]}. With `peaks`,
+    each name's peak resident MB over its own calls is raised into peaks[name]."""
     times = {k: [] for k in fns}
     for r in range(repeats):
         for k, fn in fns.items():
+            _reset_peak_rss()
             t0 = time.perf_counter()
             fn()
             times[k].append(time.perf_counter() - t0)
+            if peaks is not None:
+                peaks[k] = max(peaks.get(k, 0.0), _peak_rss_mb())
             if progress:
                 progress(f"repeat {r + 1}/{repeats} {k}: {times[k][-1]:.3f} s")
     return times
@@ -91,10 +119,13 @@ def _cold(fn):
     def wrapper(*args, **kwargs):
         import jax
 
+        from hapjax.engine import cache
+
         was = jax.config.jax_enable_compilation_cache
         jax.config.update("jax_enable_compilation_cache", False)
         try:
-            return fn(*args, **kwargs)
+            with cache.off():          # nor hapjax's own executables
+                return fn(*args, **kwargs)
         finally:
             jax.config.update("jax_enable_compilation_cache", was)
     return wrapper
@@ -159,6 +190,7 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
         tab_r, sc_r = replicate((table, sc), mesh)
     calls, touches, compile_s, rss = {}, {}, {}, {}
     for k, b in configs:
+        _reset_peak_rss()                 # each row's peak: its compile, warm-up and timed runs
         if k in cfgs:                     # through simulate, as `hapjax explore` runs it
             def run(c=cfgs[k]):
                 return int(np.sum(simulate(sc, reading_trials, table=table, params=params, reading=c.reading,
@@ -205,7 +237,7 @@ def explore(scenario: str = "II", fill: str = "nearest", trials: int = 4096,
             np_touch["n"] = sum(ref.numpy_trial(arrays, m, start, task, params, fill, rng)["l"]
                                 for _ in range(numpy_trials))
         fns[("numpy", 1)] = numpy_run
-    times = _interleaved(fns, repeats, progress)
+    times = _interleaved(fns, repeats, progress, peaks=rss)
     med = {kb: statistics.median(t) for kb, t in times.items()}
     rate = {kb: touches[kb] / med[kb] for kb in calls}
     if ref is not None:
@@ -258,6 +290,7 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
     fns, work, compile_s, rss = {}, {}, {}, {}
     base = jax.random.key(0)
     for chunk in sorted(chunks):
+        _reset_peak_rss()
         nb = -(-trials // chunk)
         parts = []
         for i in range(nb):
@@ -277,6 +310,7 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
         work[("classify_batch", chunk)] = nb * chunk * samples
         rss[("classify_batch", chunk)] = _peak_rss_mb()
         per = max(1, trials // n)
+        _reset_peak_rss()
 
         def counts(chunk=chunk, per=per):
             confusion.confusion_counts(table, per, samples=(1, samples), noises=(0.5,), seed=0, chunk=chunk)
@@ -291,7 +325,7 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
     m = np.arange(numpy_trials) % n
     fns[("numpy", numpy_trials)] = lambda: _numpy_classify(*arr, m, samples, 0.5, np.random.default_rng(0))
     work[("numpy", numpy_trials)] = numpy_trials * samples
-    times = _interleaved(fns, repeats, progress)
+    times = _interleaved(fns, repeats, progress, peaks=rss)
     med = {kb: statistics.median(v) for kb, v in times.items()}
     rate = {kb: work[kb] / med[kb] for kb in fns}
     base_np = rate[("numpy", numpy_trials)]
@@ -305,6 +339,155 @@ def perception(trials: int = 1_000_000, samples: int = 5, chunks=(16384, 65536, 
                  peak_rss_mb=round(rss.get((k, b), _peak_rss_mb()), 1),
                  over_numpy=round(rate[(k, b)] / base_np, 2), over_dense="", **mach)
             for k, b in fns]
+
+
+# ============================================================================ time to first result
+
+#: What a user waits for, each in a fresh Python process: the CLI and the API, 8 trials.
+START_COMMANDS = {
+    "cli": ["-m", "hapjax.io.cli", "explore", "--scenario", "{scenario}", "--trials", "{trials}",
+            "--quiet", "--out", "{out}"],
+    "api": ["-c", "import hapjax; hapjax.simulate({scenario!r}, trials={trials})"],
+}
+
+
+def _child(argv: list[str], env: dict) -> tuple[float, float, int]:
+    """(wall s, peak resident MB, exit code) of one fresh Python process."""
+    import subprocess
+
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, *argv], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    kb = usage.ru_maxrss
+    return wall, (kb / 1024.0 if sys.platform != "darwin" else kb / 2**20), proc.returncode
+
+
+def start(scenario: str = "II", trials: int = 8, repeats: int = 3, progress=None) -> list[dict]:
+    """Seconds to the first result in a fresh process: `hapjax explore` (cli) and
+    `hapjax.simulate` (api), cold (an empty cache folder: everything traced and compiled) and
+    warm (the folder a first run filled: hapjax's executables and JAX's compilation cache).
+
+    Each repeat runs cold, then warm, for the CLI and the API in turn (interleaved, as the other
+    rows), each time in a new `HAPJAX_CACHE` folder; the peak memory is the child's own.
+    """
+    import shutil
+    import tempfile
+
+    env0 = {k: v for k, v in os.environ.items() if k not in ("HAPJAX_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+    root = Path(__file__).resolve().parents[2]
+    env0["PYTHONPATH"] = os.pathsep.join([str(root)] + [p for p in [env0.get("PYTHONPATH")] if p])
+    times = {(w, t): [] for w in START_COMMANDS for t in ("cold", "warm")}
+    peaks: dict = {}
+    for r in range(repeats):
+        for what, argv in START_COMMANDS.items():
+            tmp = Path(tempfile.mkdtemp(prefix="hapjax-bench-start-"))
+            try:
+                env = dict(env0, HAPJAX_CACHE=str(tmp / "cache"))
+                for temp in ("cold", "warm"):
+                    out = tmp / f"out-{temp}"
+                    args = [a.format(scenario=scenario, trials=trials, out=out) for a in argv]
+                    wall, peak, rc = _child(args, env)
+                    if rc != 0:
+                        from hapjax.errors import HapjaxError
+
+                        raise HapjaxError(f"bench start: `python {' '.join(args)}` exited with {rc}")
+                    times[(what, temp)].append(wall)
+                    peaks[(what, temp)] = max(peaks.get((what, temp), 0.0), peak)
+                    if progress:
+                        progress(f"repeat {r + 1}/{repeats} {what} {temp}: {wall:.2f} s")
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+    mach = _machine()
+    stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    rows = []
+    for (what, temp), ts in times.items():
+        med = statistics.median(ts)
+        rows.append(dict(timestamp=stamp, study="start", scenario=scenario, fill="nearest",
+                         kernel=f"{what} {temp}", batch=trials, trials=trials, work=1, repeats=repeats,
+                         median_s=round(med, 5), all_s=" ".join(f"{t:.4f}" for t in ts),
+                         per_s=round(1.0 / med, 4), compile_s="", peak_rss_mb=round(peaks[(what, temp)], 1),
+                         over_numpy="", over_dense="", **mach))
+    return rows
+
+
+# ============================================================================ sweeps
+
+def sweep(scenario: str = "II", settings: int = 200, trials: int = 100, repeats: int = 3,
+          progress=None) -> list[dict]:
+    """A sweep against `simulate` running the same trials, in one process, interleaved.
+
+    The sweep: `settings` values of α (1.01 to 1.02, trials of nearly one length) × `trials`
+    trials of one scenario through `run_sweep` (chunks, chunk files, results.csv, the trial
+    files, the plot), in a new folder each time. Beside it: the same sweep with a tenth of the
+    trials (the marginal rate: extra touches over extra seconds, which leaves out what a sweep
+    pays once: its plan, its plot) and `simulate` of settings × trials trials at the default
+    parameters, as `hapjax explore` runs them (the trace kept). Compiles are paid in a warm-up
+    before the timed repeats.
+    """
+    import shutil
+    import tempfile
+
+    from hapjax.studies.simulate import simulate
+    from hapjax.studies.sweep import make_spec, run_sweep
+
+    small = max(1, trials // 10)
+    specs = {n: make_spec("explore", n, [("alpha", f"1.01:1.02:{settings}")], scenarios=[scenario])
+             for n in (trials, small)}
+    tmp = Path(tempfile.mkdtemp(prefix="hapjax-bench-sweep-"))
+
+    def run_one(n):
+        out = tmp / f"s{n}"
+        shutil.rmtree(out, ignore_errors=True)
+        run_sweep(specs[n], out, quiet=True)
+        import csv as csv_
+
+        with (out / "results.csv").open() as f:
+            return int(round(sum(float(r["l_mean"]) * int(r["trials"]) for r in csv_.DictReader(f))))
+
+    def explore_run():
+        return int(np.sum(simulate(scenario, settings * trials, trace=True).l))
+
+    fns = {("sweep", trials): lambda: run_one(trials), ("sweep", small): lambda: run_one(small),
+           ("explore", settings * trials): explore_run}
+    work, peaks, compile_s = {}, {}, {}
+    try:
+        for k, fn in fns.items():
+            _reset_peak_rss()
+            t0 = time.perf_counter()
+            work[k] = fn()
+            compile_s[k] = time.perf_counter() - t0
+            peaks[k] = _peak_rss_mb()
+            if progress:
+                progress(f"warm-up {k[0]} {k[1]}: {compile_s[k]:.1f} s")
+        times = _interleaved(fns, repeats, progress, peaks=peaks)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    med = {k: statistics.median(t) for k, t in times.items()}
+    rate = {k: work[k] / med[k] for k in fns}
+    big, lit = ("sweep", trials), ("sweep", small)
+    marginal = (work[big] - work[lit]) / max(med[big] - med[lit], 1e-9)
+    base = rate[("explore", settings * trials)]
+    mach = _machine()
+    stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+    def row(kernel, batch, trials_, work_, med_, all_s, per_s, peak):
+        return dict(timestamp=stamp, study="sweep", scenario=scenario, fill="nearest", kernel=kernel,
+                    batch=batch, trials=trials_, work=work_, repeats=repeats, median_s=round(med_, 5),
+                    all_s=all_s, per_s=round(per_s, 1), compile_s="", peak_rss_mb=round(peak, 1),
+                    over_numpy="", over_dense="", over_explore=round(per_s / base, 3), **mach)
+
+    rows = [row(f"sweep {settings}x{n}", settings, settings * n, work[k], med[k],
+                " ".join(f"{t:.4f}" for t in times[k]), rate[k], peaks[k])
+            for n, k in ((trials, big), (small, lit))]
+    rows.append(row(f"sweep marginal {small}->{trials}", settings, settings * (trials - small),
+                    work[big] - work[lit], med[big] - med[lit], "", marginal, max(peaks[big], peaks[lit])))
+    k = ("explore", settings * trials)
+    rows.append(row("explore", 1, settings * trials, work[k], med[k], " ".join(f"{t:.4f}" for t in times[k]),
+                    rate[k], peaks[k]))
+    return rows
 
 
 FIELDS = ["timestamp", "study", "scenario", "fill", "kernel", "batch", "trials", "work", "repeats",
