@@ -497,13 +497,15 @@ FIELDS = ["timestamp", "study", "scenario", "fill", "kernel", "batch", "trials",
 
 def format_rows(rows: list[dict]) -> str:
     """A plain-text table of the rows (what the command prints)."""
-    unit = {"explore": "touches/s", "perception": "samples/s"}
-    out = [f"{'study':<10} {'kernel':<14} {'batch':>7} {'median s':>9} {'rate':>14} {'':<9} "
+    unit = {"explore": "touches/s", "perception": "samples/s", "sweep": "touches/s", "start": "runs/s"}
+    out = [f"{'study':<10} {'kernel':<24} {'batch':>7} {'median s':>9} {'rate':>14} {'':<9} "
            f"{'compile s':>9} {'×numpy':>9} {'×dense':>8} {'peak MB':>8}"]
     for r in rows:
-        out.append(f"{r['study']:<10} {r['kernel']:<14} {r['batch']:>7} {r['median_s']:>9.3f} "
-                   f"{r['per_s']:>14,.0f} {unit[r['study']]:<9} {r['compile_s']:>9.2f} "
-                   f"{str(r['over_numpy']):>9} {str(r['over_dense']):>8} {r['peak_rss_mb']:>8.0f}")
+        comp = f"{r['compile_s']:>9.2f}" if r["compile_s"] != "" else f"{'':>9}"
+        out.append(f"{r['study']:<10} {r['kernel']:<24} {r['batch']:>7} {r['median_s']:>9.3f} "
+                   f"{r['per_s']:>14,.2f} {unit[r['study']]:<9} {comp} "
+                   f"{str(r['over_numpy']):>9} {str(r.get('over_explore', r['over_dense'])):>8} "
+                   f"{r['peak_rss_mb']:>8.0f}")
     return "\n".join(out)
 
 
@@ -533,6 +535,27 @@ def bench_markdown(rows: list[dict], command: str) -> str:
             lines.append(f"| {r['kernel']} | {r['batch']} | {r['per_s']:,.0f} | {r['compile_s']:.2f} | "
                          f"{r['over_numpy'] or '—'} | {r['over_dense'] or '—'} | {r['peak_rss_mb']:.0f} |")
         lines.append("")
+    rs = [r for r in rows if r["study"] == "start"]
+    if rs:
+        lines += [f"## Time to first result, Scenario {rs[0]['scenario']}, {rs[0]['trials']} trials, a fresh process",
+                  "", "`cli`: `hapjax explore --scenario ... --trials ... --quiet --out ...`; `api`: "
+                  "`python -c \"import hapjax; hapjax.simulate(...)\"`. Cold: an empty `HAPJAX_CACHE` "
+                  "folder; warm: the folder the cold run filled. Peak: the process's own.", "",
+                  "| what | median s | all s | peak MB |", "|---|---:|---|---:|"]
+        lines += [f"| {r['kernel']} | {r['median_s']:.2f} | {r['all_s']} | {r['peak_rss_mb']:.0f} |" for r in rs]
+        lines.append("")
+    rs = [r for r in rows if r["study"] == "sweep"]
+    if rs:
+        lines += [f"## Sweep, Scenario {rs[0]['scenario']}, against `simulate` of the same trials", "",
+                  "A sweep of `batch` settings (α) through `run_sweep` (chunk files, results, trial files, "
+                  "plot); `marginal`: the extra touches of the larger sweep over its extra seconds; "
+                  "`explore`: `simulate` of as many trials (trace kept), as `hapjax explore` runs them. "
+                  "Compiles are paid before the timed repeats.", "",
+                  "| kernel | settings | trials | touches/s | × explore | median s | peak MB |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {r['kernel']} | {r['batch']} | {r['trials']} | {r['per_s']:,.0f} | {r['over_explore']} | "
+                  f"{r['median_s']:.2f} | {r['peak_rss_mb']:.0f} |" for r in rs]
+        lines.append("")
     lines += ["All runs, appended: `suite.csv`; this run's plot: `throughput.png`.", ""]
     return "\n".join(lines)
 
@@ -555,12 +578,14 @@ def write(rows: list[dict], out_dir: Path, command: str = "hapjax bench") -> lis
     f = out_dir / "suite.csv"
     new = not f.exists()
     with f.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FIELDS)
+        w = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")   # over_explore: BENCH.md only
         if new:
             w.writeheader()
         w.writerows(rows)
     md = out_dir / "BENCH.md"
     md.write_text(bench_markdown(rows, command))
+    if not any(r["study"] in ("explore", "perception") for r in rows):
+        return [f, md]
     png = out_dir / "throughput.png"
     plot(rows, png)
     return [f, md, png]

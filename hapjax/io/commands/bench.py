@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+WHAT = ("explore", "perception", "start", "sweep")
+
 
 def _ints(s):
     from hapjax.errors import HapjaxError
@@ -20,7 +22,10 @@ def _ints(s):
 def register(sub):
     p = sub.add_parser("bench", help="benchmark suite: NumPy loop, dense, incremental and fast kernels side "
                                      "by side; CSV and a throughput plot")
-    p.add_argument("--what", choices=["explore", "perception", "both"], default="both")
+    p.add_argument("--what", default="all", metavar="WHAT",
+                   help="comma-separated: explore, perception, start (time to first result, CLI and API, cold "
+                        "and warm), sweep (a sweep against explore of the same trials); both = explore,perception; "
+                        "all (default) = every one")
     p.add_argument("--scenario", default="II", help="exploration scenario (default II)")
     p.add_argument("--fill", choices=["nearest", "prior"], default="nearest")
     p.add_argument("--trials", type=int, default=4096, help="trials per timed exploration run (default 4096)")
@@ -36,6 +41,9 @@ def register(sub):
     p.add_argument("--max-touches", type=int, default=100)
     p.add_argument("--perception-trials", type=int, default=1_000_000)
     p.add_argument("--chunks", default="16384,65536,262144", help="perception chunk sizes")
+    p.add_argument("--start-trials", type=int, default=8, help="trials of the time-to-first-result rows (default 8)")
+    p.add_argument("--sweep-settings", type=int, default=200, help="settings of the sweep row (default 200)")
+    p.add_argument("--sweep-trials", type=int, default=100, help="trials per setting of the sweep row (default 100)")
     p.add_argument("--repeats", type=int, default=3, help="timed repeats, interleaved (≥ 3; median reported)")
     p.add_argument("--out", default="results/bench", help="folder of suite.csv (appended) and throughput.png")
     p.set_defaults(func=run)
@@ -47,6 +55,14 @@ def run(args):
     from hapjax.errors import HapjaxError
     from hapjax.studies import bench
 
+    what = {w.strip() for w in args.what.split(",") if w.strip()}
+    what = (what - {"both", "all"}) | ({"explore", "perception"} if "both" in what else set()) | (
+        set(WHAT) if "all" in what else set())
+    if not what or what - set(WHAT):
+        raise HapjaxError(f"--what={args.what!r}: allowed {', '.join(WHAT)}, both or all (comma-separated)")
+    for name in ("start_trials", "sweep_settings", "sweep_trials"):
+        if getattr(args, name) < 1:
+            raise HapjaxError(f"--{name.replace('_', '-')}={getattr(args, name)} must be ≥ 1")
     if args.repeats < 3:
         raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")
     kernels = [k.strip() for k in args.kernels.split(",") if k.strip()]
@@ -58,14 +74,18 @@ def run(args):
     check_out_folder(args.out)
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
-    if args.what in ("explore", "both"):
+    if "start" in what:           # first: fresh processes, before this one has grown
+        rows += bench.start(args.scenario, args.start_trials, repeats=args.repeats, progress=say)
+    if "explore" in what:
         rows += bench.explore(args.scenario, args.fill, args.trials, _ints(args.batches), kernels,
                               args.dense_trials, args.numpy_trials, args.repeats, args.max_touches, progress=say,
                               readings=[r.strip() for r in args.readings.split(",") if r.strip()],
                               reading_trials=args.reading_trials,
                               policies=[q.strip() for q in args.policies.split(",") if q.strip()])
-    if args.what in ("perception", "both"):
+    if "perception" in what:
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
+    if "sweep" in what:
+        rows += bench.sweep(args.scenario, args.sweep_settings, args.sweep_trials, repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))
     command = "hapjax " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hapjax") else "hapjax bench"
     for f in bench.write(rows, Path(args.out), command):
