@@ -5,7 +5,10 @@ most time tracing, lowering and compiling (JAX's own compile events), and how ma
 each ran: where the suite's time goes. `HAPJAX_TEST_COMPILES=FILE` also appends a line per test
 to FILE as it finishes (wall, trace, lower, compile seconds, compiles, test).
 """
+import atexit
 import os
+import shutil
+import tempfile
 import time
 from collections import defaultdict
 
@@ -20,6 +23,22 @@ os.environ.setdefault("HAPJAX_CACHE", "off")
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", False)
+
+# One persistent XLA compilation cache for this session only (a new empty folder, removed at
+# the end: still hermetic). Each test module's in-memory JAX caches are cleared when it ends
+# (`_fresh_jax_caches`), so that compiled kernels do not pile up in memory over the whole
+# suite; a later module that needs the same program (same HLO) then loads it from this folder
+# instead of compiling it again.
+_XLA_CACHE = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
+atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
+jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _fresh_jax_caches():
+    yield
+    jax.clear_caches()
 
 _EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace",
            "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",

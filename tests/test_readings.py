@@ -64,13 +64,15 @@ def runs(table, scenarios):
 def test_generic_equals_dense(runs, reading):
     """The generic kernel's incremental bookkeeping (nearest visited voxel, path, posteriors)
     gives the dense kernel's trials, which recompute every input from the evidence."""
-    fast, dense = runs("III", reading, trials=2), runs("III", reading, kernel="dense", trials=2)
+    # the generic run of B trials is the one the replay tests use (one compile per reading, not
+    # two); its first two trials are checked against the dense kernel's
+    fast, dense = runs("III", reading), runs("III", reading, kernel="dense", trials=2)
     assert_same_trials(fast, dense, 2, f"III/{reading}")
 
 
 @pytest.mark.parametrize("policy", POLICIES)
 def test_policies_generic_equals_dense(runs, policy):
-    fast, dense = runs("I", policy=policy, trials=2), runs("I", policy=policy, kernel="dense", trials=2)
+    fast, dense = runs("I", policy=policy), runs("I", policy=policy, kernel="dense", trials=2)
     assert_same_trials(fast, dense, 2, f"I/{policy}")
 
 

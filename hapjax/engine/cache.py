@@ -116,7 +116,7 @@ def _sharding_text(x) -> str:
     return f"{type(s).__name__}:{ids}:{spec}"
 
 
-def key_of(args: tuple, static: dict) -> dict:
+def key_of(args: tuple, static: dict, function: str = "hapjax.engine.kernels.run_batch") -> dict:
     """The document the key hashes: everything that changes the compiled program."""
     import jax
     import jaxlib
@@ -142,7 +142,7 @@ def key_of(args: tuple, static: dict) -> dict:
         "backend": jax.default_backend(), "platform_version": str(backend.platform_version),
         "devices": [f"{d.id}:{d.device_kind}" for d in jax.devices()],
         "xla_flags": os.environ.get("XLA_FLAGS", ""), "options": opts,
-        "function": "hapjax.engine.kernels.run_batch", "static": static_doc,
+        "function": function, "static": static_doc,
         "tree": str(tree),
         "leaves": [[list(getattr(x, "shape", ())), str(getattr(x, "dtype", type(x).__name__)),
                     _sharding_text(x)] for x in leaves],
@@ -203,22 +203,17 @@ def _store(path: Path, doc: dict, compiled) -> None:
         pass
 
 
-def compiled_batch(table, scenario, params, keys, *, config=None, trace: bool = False,
-                   kernel: str = "fast", mesh=None, slots=None):
-    """The compiled `kernels.run_batch` for these arguments, from memory, disk, or compiled now;
-    None when it is not to be kept (cache off, a user's reading or policy, several processes)."""
+def _compiled(function: str, jitted, args: tuple, static: dict, lower_args: tuple):
+    """`jitted` compiled for `args` (its dynamic arguments) and `static`: from this process's
+    memory, from disk, or lowered with `lower_args` and compiled now (then stored)."""
+    where = folder()
+    if where is None:
+        return None
     import jax
 
-    from hapjax.engine.kernels import run_batch as jitted
-    from hapjax.model.params import ExploreConfig
-
-    config = ExploreConfig() if config is None else config
-    where = folder()
-    if where is None or not _shipped(config) or jax.process_count() > 1:
+    if jax.process_count() > 1:
         return None
-    static = dict(config=config, trace=trace, kernel=kernel, mesh=mesh, slots=slots)
-    args = (table, scenario, params, keys)
-    doc = key_of(args, static)
+    doc = key_of(args, static, function)
     key = _digest(doc)
     hit = _MEMORY.get(key)
     if hit is not None:
@@ -231,12 +226,28 @@ def compiled_batch(table, scenario, params, keys, *, config=None, trace: bool = 
         stats["disk"] += 1
         stats["last"] = "disk"
     else:
-        compiled = jitted.lower(*args, config, trace, kernel, mesh, slots).compile()
+        compiled = jitted.lower(*lower_args).compile()
         _store(path, doc, compiled)
         stats["compiled"] += 1
         stats["last"] = "compiled"
     _MEMORY[key] = compiled
     return compiled
+
+
+def compiled_batch(table, scenario, params, keys, *, config=None, trace: bool = False,
+                   kernel: str = "fast", mesh=None, slots=None):
+    """The compiled `kernels.run_batch` for these arguments, from memory, disk, or compiled now;
+    None when it is not to be kept (cache off, a user's reading or policy, several processes)."""
+    from hapjax.engine.kernels import run_batch as jitted
+    from hapjax.model.params import ExploreConfig
+
+    config = ExploreConfig() if config is None else config
+    if folder() is None or not _shipped(config):
+        return None
+    args = (table, scenario, params, keys)
+    return _compiled("hapjax.engine.kernels.run_batch", jitted, args,
+                     dict(config=config, trace=trace, kernel=kernel, mesh=mesh, slots=slots),
+                     args + (config, trace, kernel, mesh, slots))
 
 
 def run_batch(table, scenario, params, keys, config=None, trace: bool = False, kernel: str = "fast",
@@ -253,3 +264,46 @@ def run_batch(table, scenario, params, keys, config=None, trace: bool = False, k
         stats["last"] = "jit"
         return jitted(table, scenario, params, keys, config, trace, kernel, mesh, slots)
     return compiled(table, scenario, params, keys)
+
+
+@lru_cache(maxsize=None)
+def _jitted(name: str):
+    """The small helpers a run calls before its kernel, jitted (their bits are those of the eager
+    call: integer folds, a broadcast), so that a warm run loads them instead of compiling some
+    fifteen one-op programs."""
+    import jax
+
+    from hapjax.engine import kernels
+
+    if name == "trial_keys":
+        return jax.jit(kernels.trial_keys, static_argnums=(0, 2))
+    if name == "broadcast_params":
+        return jax.jit(kernels.broadcast_params, static_argnums=(1,))
+    raise KeyError(name)
+
+
+def trial_keys(seed: int, trial_ids, setting: int = 0):
+    """`hapjax.engine.kernels.trial_keys`, its executable kept like the kernel's."""
+    import numpy as np
+
+    from hapjax.engine import kernels
+
+    ids = np.asarray(trial_ids)
+    if folder() is None or ids.size == 0 or ids.min() < 0 or ids.max() >= 2**32:
+        return kernels.trial_keys(seed, trial_ids, setting)
+    ids = ids.astype(np.uint32)
+    seed, setting = int(seed), int(setting)
+    c = _compiled("hapjax.engine.kernels.trial_keys", _jitted("trial_keys"), (ids,),
+                  dict(seed=seed, setting=setting), (seed, ids, setting))
+    return kernels.trial_keys(seed, ids, setting) if c is None else c(ids)
+
+
+def broadcast_params(params, n: int):
+    """`hapjax.engine.kernels.broadcast_params`, its executable kept like the kernel's."""
+    from hapjax.engine import kernels
+
+    if folder() is None:
+        return kernels.broadcast_params(params, n)
+    c = _compiled("hapjax.engine.kernels.broadcast_params", _jitted("broadcast_params"), (params,),
+                  dict(n=int(n)), (params, int(n)))
+    return kernels.broadcast_params(params, n) if c is None else c(params)

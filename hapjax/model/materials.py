@@ -15,7 +15,6 @@ from importlib import resources
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from hapjax.errors import HapjaxError
@@ -132,7 +131,9 @@ def make_table(rows: list[dict], expected_n: int | None = None, source: str = "t
             if k.startswith("sigma") and x <= 0:
                 raise HapjaxError(f"{source}: material {name!r}: {k}={raw!r} must be > 0")
             vals[k].append(x)
-    return MaterialTable(**{k: jnp.asarray(v, jnp.float32) for k, v in vals.items()}, names=tuple(names))
+    # converted by NumPy and put on the device as they are: no one-op XLA program to compile
+    return MaterialTable(**{k: jax.device_put(np.asarray(v, np.float32)) for k, v in vals.items()},
+                         names=tuple(names))
 
 
 def _rows_from_csv(text: str, source: str) -> list[dict]:

@@ -11,7 +11,6 @@ from importlib import resources
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy import ndimage
 
@@ -99,10 +98,12 @@ def make_scenario(materials: np.ndarray, start, task, name: str = "custom",
         raise HapjaxError(f"scenario {name}: no benchmark voxels: no M{a + 1} voxel has a face "
                           f"neighbour of M{b + 1}")
     dist = ndimage.distance_transform_edt(~bench).astype(np.float32)
-    return Scenario(materials=jnp.asarray(m, jnp.int32), start=jnp.asarray(start, jnp.int32),
-                    task=jnp.asarray([a, b], jnp.int32), benchmark=jnp.asarray(bench),
-                    dist_benchmark=jnp.asarray(dist), n_benchmark=jnp.asarray(bench.sum(), jnp.int32),
-                    name=name)
+    # converted by NumPy and put on the device as they are: no one-op XLA program to compile
+    put = jax.device_put
+    return Scenario(materials=put(np.asarray(m, np.int32)), start=put(np.asarray(start, np.int32)),
+                    task=put(np.asarray([a, b], np.int32)), benchmark=put(np.asarray(bench, bool)),
+                    dist_benchmark=put(np.asarray(dist, np.float32)),
+                    n_benchmark=put(np.asarray(bench.sum(), np.int32)), name=name)
 
 
 def _coord_grids(shape):

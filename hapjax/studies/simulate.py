@@ -20,6 +20,7 @@ import jax
 import numpy as np
 
 from hapjax.engine import cache
+from hapjax.engine.cache import broadcast_params, trial_keys  # the kernels', executables kept
 from hapjax.engine.devices import (
     batch_mesh,
     device_count,
@@ -27,7 +28,7 @@ from hapjax.engine.devices import (
     replicate,
     shard_batch,
 )
-from hapjax.engine.kernels import broadcast_params, trial_keys, unflatten
+from hapjax.engine.kernels import unflatten
 from hapjax.errors import HapjaxError
 from hapjax.model.materials import MaterialTable, default_table
 from hapjax.model.params import ExploreConfig, ExploreParams
