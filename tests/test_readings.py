@@ -113,6 +113,9 @@ def test_replay_tells_the_readings_apart(runs, table, scenarios):
             for i in range(run.n):
                 if replay(table, scenarios[name], run.path[i], run.e[i], run.c[i], int(run.l[i]), "nearest")[3]:
                     caught = True
+                    break               # one trial off `nearest` is the point: the rest adds nothing
+            if caught:
+                break
         assert caught, reading
 
 
