@@ -1,0 +1,57 @@
+"""The executable cache (`hapjax.engine.cache`): a second process loads the kernel a first one
+compiled and gets the same bits; a user's reading and HAPJAX_CACHE=off are never kept."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+RUN = """
+import sys, numpy as np, hapjax
+from hapjax.engine import cache
+r = hapjax.simulate("I", trials=3, max_touches=6, trace=True, reading=sys.argv[2] if len(sys.argv) > 2 else None)
+np.savez(sys.argv[1], l=r.l, gamma=r.gamma, path=r.path, e=r.e, c=r.c, active=r.active)
+print(cache.stats["last"])
+"""
+
+
+def _run(tmp, cache, out, *extra):
+    env = dict(os.environ, HAPJAX_CACHE=str(cache), PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu",
+               XLA_FLAGS="--xla_force_host_platform_device_count=1")
+    r = subprocess.run([sys.executable, "-c", RUN, str(tmp / out), *extra], env=env, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip().splitlines()[-1], np.load(tmp / out)
+
+
+def test_second_process_loads_the_executable_and_gets_the_same_bits(tmp_path):
+    how1, a = _run(tmp_path, tmp_path / "c", "a.npz")
+    how2, b = _run(tmp_path, tmp_path / "c", "b.npz")
+    how3, c = _run(tmp_path, "off", "c.npz")
+    assert (how1, how2, how3) == ("compiled", "disk", "jit")
+    assert list((tmp_path / "c" / "executables").glob("*.exe"))
+    for k in a.files:
+        assert a[k].tobytes() == b[k].tobytes() == c[k].tobytes(), k
+
+
+@pytest.mark.slow   # two more fresh processes; the default run keeps the load-and-compare test
+def test_a_corrupt_file_is_compiled_again(tmp_path):
+    _run(tmp_path, tmp_path / "c", "a.npz")
+    for p in (tmp_path / "c" / "executables").glob("*.exe"):
+        p.write_bytes(b"not an executable")
+    how, _ = _run(tmp_path, tmp_path / "c", "b.npz")
+    assert how == "compiled"
+
+
+@pytest.mark.slow
+def test_user_readings_are_not_kept(tmp_path):
+    f = tmp_path / "r.py"
+    f.write_text("def f(x, params):\n    return x.omega, x.U\n")
+    how, _ = _run(tmp_path, tmp_path / "c", "a.npz", f"{f}:f")
+    assert how == "jit"
