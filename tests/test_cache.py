@@ -33,11 +33,19 @@ def _run(tmp, cache, out, *extra):
 def test_second_process_loads_the_executable_and_gets_the_same_bits(tmp_path):
     how1, a = _run(tmp_path, tmp_path / "c", "a.npz")
     how2, b = _run(tmp_path, tmp_path / "c", "b.npz")
-    how3, c = _run(tmp_path, "off", "c.npz")
-    assert (how1, how2, how3) == ("compiled", "disk", "jit")
+    assert (how1, how2) == ("compiled", "disk")
     assert list((tmp_path / "c" / "executables").glob("*.exe"))
     for k in a.files:
-        assert a[k].tobytes() == b[k].tobytes() == c[k].tobytes(), k
+        assert a[k].tobytes() == b[k].tobytes(), k
+
+
+@pytest.mark.slow   # a third fresh process: the plain jitted call gives those bits too
+def test_cache_off_gives_the_same_bits(tmp_path):
+    _, a = _run(tmp_path, tmp_path / "c", "a.npz")
+    how, c = _run(tmp_path, "off", "c.npz")
+    assert how == "jit"
+    for k in a.files:
+        assert a[k].tobytes() == c[k].tobytes(), k
 
 
 @pytest.mark.slow   # two more fresh processes; the default run keeps the load-and-compare test
