@@ -6,6 +6,8 @@ import sys
 
 from hapjax.io.options import DefaultsHelp, add_force, on_interrupt
 
+WHAT = ("explore", "perception", "start", "sweep")
+
 
 def _ints(s):
     from hapjax.errors import HapjaxError
@@ -27,8 +29,10 @@ def register(sub):
                                    "median of interleaved repeats after a compile. Appends the rows to "
                                    "OUT/suite.csv and rewrites OUT/BENCH.md and OUT/throughput.png.",
                        formatter_class=DefaultsHelp)
-    p.add_argument("--what", choices=["explore", "perception", "both"], default="both",
-                   help="which studies to time")
+    p.add_argument("--what", default="all", metavar="WHAT",
+                   help="comma-separated: explore, perception, start (time to first result, CLI and API, cold "
+                        "and warm), sweep (a sweep against explore of the same trials); both = explore,perception; "
+                        "all = every one")
     p.add_argument("--scenario", default="II", help="exploration scenario: I, II, III or a file")
     p.add_argument("--fill", default="nearest", metavar="NAME",
                    help="reading of unvisited voxels of the exploration rows (default nearest): %(fills)s")
@@ -51,6 +55,9 @@ def register(sub):
                    help="classified trials per timed perception run (5 samples each)")
     p.add_argument("--chunks", default="16384,65536,262144",
                    help="perception chunk sizes (trials per compiled call), comma-separated")
+    p.add_argument("--start-trials", type=int, default=8, help="trials of the time-to-first-result rows")
+    p.add_argument("--sweep-settings", type=int, default=200, help="settings of the sweep row")
+    p.add_argument("--sweep-trials", type=int, default=100, help="trials per setting of the sweep row")
     p.add_argument("--repeats", type=int, default=3, help="timed repeats, interleaved (≥ 3; median reported)")
     p.add_argument("--out", default="results/bench", help="folder of suite.csv (appended), BENCH.md and throughput.png")
     add_force(p, "the suite in --out (its suite.csv history too)")
@@ -71,6 +78,14 @@ def run(args):
     from hapjax.studies import bench
 
     PARAMS["fill"].parse(args.fill)
+    what = {w.strip() for w in args.what.split(",") if w.strip()}
+    what = (what - {"both", "all"}) | ({"explore", "perception"} if "both" in what else set()) | (
+        set(WHAT) if "all" in what else set())
+    if not what or what - set(WHAT):
+        raise HapjaxError(f"--what={args.what!r}: allowed {', '.join(WHAT)}, both or all (comma-separated)")
+    for name in ("start_trials", "sweep_settings", "sweep_trials"):
+        if getattr(args, name) < 1:
+            raise HapjaxError(f"--{name.replace('_', '-')}={getattr(args, name)} must be ≥ 1")
     if args.repeats < 3:
         raise HapjaxError(f"--repeats={args.repeats} must be ≥ 3 (the median of at least three runs is reported)")
     kernels = [k.strip() for k in args.kernels.split(",") if k.strip()]
@@ -83,14 +98,18 @@ def run(args):
     claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True, dry=True)
     say = lambda m: print(f"  {m}", file=sys.stderr, flush=True)  # noqa: E731
     rows = []
-    if args.what in ("explore", "both"):
+    if "start" in what:           # first: fresh processes, before this one has grown
+        rows += bench.start(args.scenario, args.start_trials, repeats=args.repeats, progress=say)
+    if "explore" in what:
         rows += bench.explore(args.scenario, args.fill, args.trials, _ints(args.batches), kernels,
                               args.dense_trials, args.numpy_trials, args.repeats, args.max_touches, progress=say,
                               readings=[r.strip() for r in (args.readings or "").split(",") if r.strip()],
                               reading_trials=args.reading_trials,
                               policies=[q.strip() for q in (args.policies or "").split(",") if q.strip()])
-    if args.what in ("perception", "both"):
+    if "perception" in what:
         rows += bench.perception(args.perception_trials, 5, _ints(args.chunks), repeats=args.repeats, progress=say)
+    if "sweep" in what:
+        rows += bench.sweep(args.scenario, args.sweep_settings, args.sweep_trials, repeats=args.repeats, progress=say)
     print(bench.format_rows(rows))
     claim_folder(args.out, "bench", {}, OWNED, force=args.force, adopt=True)
     command = "hapjax " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hapjax") else "hapjax bench"

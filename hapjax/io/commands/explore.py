@@ -86,7 +86,13 @@ def _write(path: Path, text: str):
 
 
 def run(args):
-    from hapjax.io.plots.explore import figure_scenarios, plot_path
+    from hapjax.io import checks
+
+    # what needs neither JAX nor the model first: a user's mistake is answered at once
+    checks.at_least_one(args.trials, "trials")
+    checks.materials_file(args.materials)
+    checks.scenario_file(args.scenario)
+    checks.out_folder(args.out)
     from hapjax.model.materials import load_table
     from hapjax.model.scenarios import load_entry
     from hapjax.model.settings import PARAMS
@@ -149,6 +155,8 @@ def run(args):
                 params={k: float(v) for k, v in vars(run_.params).items()}, params_file=args.params)
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
+    from hapjax.io.plots.explore import figure_scenarios, plot_path
+
     figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)",
                      names=table.names, trials=run_.n)
     import matplotlib.pyplot as plt
