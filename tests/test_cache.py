@@ -22,7 +22,7 @@ print(cache.stats["last"])
 
 
 def _run(tmp, cache, out, *extra):
-    env = dict(os.environ, HAPJAX_CACHE=str(cache), PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu",
+    env = dict(os.environ, HAPJAX_CACHE=str(cache), HAPJAX_EXECUTABLES="1", PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu",
                XLA_FLAGS="--xla_force_host_platform_device_count=1")
     r = subprocess.run([sys.executable, "-c", RUN, str(tmp / out), *extra], env=env, capture_output=True,
                        text=True, timeout=600)

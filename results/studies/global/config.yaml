@@ -13,15 +13,16 @@ studies:
     order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, fill]
     fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, stop_coverage: 0.95, max_touches: 100,
       u_sigma: 1.25}
-    settings: 55296
+    settings: 13824
     setting_order: scenario (explore only), then the design's rows in the order given
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     design:
       columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, fill]
-      rows: 18432
-      sha256: 5bee12271575a486887dd37d045346da19e2085c05b4163306780761d2e1859d
+      rows: 4608
+      sha256: 0b5360f97ddd1fefa06b86d7a5928b6182bb62cfb98c61006bfdb5b1c16c47d0
     horizon: 100
     method:
       method: sobol
@@ -34,8 +35,8 @@ studies:
         beta_U_b: [0.5, 2.0]
         beta_S_a: [1.5, 6.0]
         beta_S_b: [0.5, 2.0]
-      base_samples: 1024
-      rows: 18432
+      base_samples: 256
+      rows: 4608
       metrics: [gamma_per_l, l, covered]
       resamples: 1000
       confidence: 0.95

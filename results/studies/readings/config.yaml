@@ -15,9 +15,10 @@ studies:
       beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
     settings: 48
     setting_order: scenario (explore only), then the design's rows in the order given
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     design:
       columns: [reading, policy, u_sigma]
       rows: 16

@@ -14,14 +14,16 @@ studies:
       alpha: [1.005, 1.0075, 1.01, 1.015, 1.02]
       fill: [nearest, prior]
     order: [scenario, alpha, fill]
-    fixed: {noise: 0.0, tie: first, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5,
+      beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta:
     format: hapjax-sweep/1
@@ -35,14 +37,16 @@ studies:
       beta: [4.5, 6.75, 9.0, 13.5, 18.0]
       fill: [nearest, prior]
     order: [scenario, beta, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta_I_a: 1.0, beta_I_b: 2.5,
+      beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_I_a:
     format: hapjax-sweep/1
@@ -56,14 +60,16 @@ studies:
       beta_I_a: [0.5, 0.75, 1.0, 1.5, 2.0]
       fill: [nearest, prior]
     order: [scenario, beta_I_a, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_b: 2.5,
+      beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_I_b:
     format: hapjax-sweep/1
@@ -77,14 +83,16 @@ studies:
       beta_I_b: [1.25, 1.875, 2.5, 3.75, 5.0]
       fill: [nearest, prior]
     order: [scenario, beta_I_b, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_U_a: 4.0, beta_U_b: 1.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+      beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_U_a:
     format: hapjax-sweep/1
@@ -98,14 +106,16 @@ studies:
       beta_U_a: [2.0, 3.0, 4.0, 6.0, 8.0]
       fill: [nearest, prior]
     order: [scenario, beta_U_a, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_b: 1.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+      beta_I_b: 2.5, beta_U_b: 1.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_U_b:
     format: hapjax-sweep/1
@@ -119,14 +129,16 @@ studies:
       beta_U_b: [0.5, 0.75, 1.0, 1.5, 2.0]
       fill: [nearest, prior]
     order: [scenario, beta_U_b, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0,
-      beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+      beta_I_b: 2.5, beta_U_a: 4.0, beta_S_a: 3.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_S_a:
     format: hapjax-sweep/1
@@ -140,14 +152,16 @@ studies:
       beta_S_a: [1.5, 2.25, 3.0, 4.5, 6.0]
       fill: [nearest, prior]
     order: [scenario, beta_S_a, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0,
-      beta_U_b: 1.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+      beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0, beta_S_b: 1.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   beta_S_b:
     format: hapjax-sweep/1
@@ -161,14 +175,16 @@ studies:
       beta_S_b: [0.5, 0.75, 1.0, 1.5, 2.0]
       fill: [nearest, prior]
     order: [scenario, beta_S_b, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0,
-      beta_U_b: 1.0, beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+      beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100,
+      u_sigma: 1.25}
     settings: 30
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100
   map_beta_I_a_beta_S_b:
     format: hapjax-sweep/1
@@ -183,12 +199,13 @@ studies:
       beta_S_b: [0.5, 0.75, 1.0, 1.5, 2.0]
       fill: [nearest]
     order: [scenario, beta_I_a, beta_S_b, fill]
-    fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0,
-      beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100}
+    fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_b: 2.5,
+      beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100, u_sigma: 1.25}
     settings: 75
     setting_order: scenario (explore only), then the swept names in the order given; the last name varies
       fastest (itertools.product)
-    keys: fold_in(fold_in(key(seed), setting), trial)
+    streams: common
+    keys: fold_in(fold_in(key(seed), 0), trial)
     outputs: [results, trials, plot]
-    inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+    inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
     horizon: 100

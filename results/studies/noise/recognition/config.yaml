@@ -12,7 +12,8 @@ fixed: {}
 settings: 12
 setting_order: scenario (explore only), then the swept names in the order given; the last name varies
   fastest (itertools.product)
-keys: fold_in(fold_in(fold_in(key(seed), setting), material), trial)
+streams: common
+keys: fold_in(fold_in(fold_in(key(seed), 0), material), trial)
 outputs: [results, trials, plot]
-inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
 compiled_samples: 5

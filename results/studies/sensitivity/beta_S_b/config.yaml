@@ -9,12 +9,13 @@ sweep:
   beta_S_b: [0.5, 0.75, 1.0, 1.5, 2.0]
   fill: [nearest, prior]
 order: [scenario, beta_S_b, fill]
-fixed: {noise: 0.0, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0, beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0,
-  beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100}
+fixed: {noise: 0.0, reading: nearest, policy: pi_tar, tie: first, alpha: 1.01, beta: 9.0, beta_I_a: 1.0,
+  beta_I_b: 2.5, beta_U_a: 4.0, beta_U_b: 1.0, beta_S_a: 3.0, stop_coverage: 0.95, max_touches: 100, u_sigma: 1.25}
 settings: 30
 setting_order: scenario (explore only), then the swept names in the order given; the last name varies
   fastest (itertools.product)
-keys: fold_in(fold_in(key(seed), setting), trial)
+streams: common
+keys: fold_in(fold_in(key(seed), 0), trial)
 outputs: [results, trials, plot]
-inputs_sha256: {materials: ba89d0c7e60c0b81caa4a83dacfb6a9d1ec0716e0eadd84f2a53d3c78eeed17a}
+inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291ceb9a3a135f}
 horizon: 100
