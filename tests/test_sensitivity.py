@@ -219,7 +219,7 @@ DROP = object()
     ({"levels": 4}, "levels applies to morris only"),
     ({"confidence": 1.5}, "confidence=1.5 is out of range"),
     ({"design": "x.csv"}, "'design' and 'method' exclude each other"),
-    ({"method": DROP}, "needs 'method' (sobol or morris)"),
+    ({"method": DROP}, "needs 'method' (sobol, morris or cmaes)"),
 ])
 def test_bad_method_keys_exit_2_one_line_nothing_written(edit, needle, tmp_path, capsys):
     doc = yaml.safe_load(SMALL)

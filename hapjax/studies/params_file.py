@@ -17,6 +17,7 @@ name), that value wins over the file's. This module imports no JAX.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 from hapjax.errors import HapjaxError
@@ -59,12 +60,27 @@ def parse_params(doc, where: str = "parameters") -> dict:
     return out
 
 
+def yaml_loader():
+    """A SafeLoader that reads `1:2:5` as a string, not as a YAML 1.1 base-60 number (parameter
+    files and study files alike)."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.yaml_implicit_resolvers = {
+        ch: [(tag, re.compile(r"(?!.*:)(?:" + rx.pattern + ")", rx.flags)
+              if tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") else rx)
+             for tag, rx in lst]
+        for ch, lst in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    return Loader
+
+
+
 def load_params(path) -> dict:
     """Read and validate a parameter file; a missing file, bad YAML, an unknown name or a bad
     value is one HapjaxError line."""
     import yaml
-
-    from hapjax.studies.study_file import _loader
 
     p = Path(path)
     where = f"parameter file {str(p)!r}"
@@ -73,7 +89,7 @@ def load_params(path) -> dict:
     except OSError as e:
         raise HapjaxError(f"{where}: cannot be read ({e.strerror})") from None
     try:
-        doc = yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
+        doc = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as e:
         raise HapjaxError(f"{where}: unreadable YAML ({' '.join(str(e).split())})") from None
     if doc is None:

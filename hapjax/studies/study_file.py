@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hapjax.errors import HapjaxError
+from hapjax.studies.params_file import yaml_loader
 
 STUDY_FORMAT = "hapjax-study/1"
 TOP_KEYS = ("name", "description", "out", "seed", "streams", "trials", "chunk", "materials", "scenarios",
@@ -56,21 +57,6 @@ METHOD_ONLY = ("parameters", "base_samples", "metrics", "second_order", "levels"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
-def _loader():
-    """A SafeLoader that reads `1:2:5` as a string, not as a YAML 1.1 base-60 number."""
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        pass
-
-    Loader.yaml_implicit_resolvers = {
-        ch: [(tag, re.compile(r"(?!.*:)(?:" + rx.pattern + ")", rx.flags)
-              if tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") else rx)
-             for tag, rx in lst]
-        for ch, lst in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-    return Loader
-
-
 def read_yaml(path) -> dict:
     """Parse a study file; unreadable files and YAML errors become one-line HapjaxErrors."""
     import yaml
@@ -81,7 +67,7 @@ def read_yaml(path) -> dict:
     except OSError as e:
         raise HapjaxError(f"study file {str(p)!r}: cannot be read ({e.strerror})") from None
     try:
-        doc = yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
+        doc = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as e:
         msg = " ".join(str(e).split())
         raise HapjaxError(f"study file {str(p)!r}: unreadable YAML ({msg})") from None

@@ -279,6 +279,7 @@ def list_params(width: int = 100) -> str:
     for r in rows:
         lines.append("  ".join(r[i].ljust(w[i]) for i in range(3)) + "  " + r[3])
         for text in (r[4], f"allowed: {r[5]}"):
-            lines += textwrap.wrap(text, width, initial_indent="    ", subsequent_indent="      ")
+            lines += textwrap.wrap(text, width, initial_indent="    ", subsequent_indent="      ",
+                                   break_on_hyphens=False)
     return "\n".join(x.rstrip() for x in lines) + "\n"
 
