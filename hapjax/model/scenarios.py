@@ -124,16 +124,20 @@ def task_indices(task, table: MaterialTable | None = None, *, ints: str = "1-bas
     return a, b
 
 
+def _items(raw, message: str) -> list:
+    """The items of 'a,b,…', a list or tuple, or a 1-D array; else HapjaxError(message)."""
+    if isinstance(raw, str):
+        return [t.strip() for t in raw.split(",")]
+    if isinstance(raw, (list, tuple)):
+        return list(raw)
+    if hasattr(raw, "shape") and len(raw.shape) == 1:   # a NumPy or JAX array
+        return list(np.asarray(raw))
+    raise HapjaxError(message)
+
+
 def pair(task, what: str = "task") -> tuple:
     """Two task materials as written: 'a,b' or a sequence of two (not resolved)."""
-    if isinstance(task, str):
-        items = [t.strip() for t in task.split(",")]
-    elif isinstance(task, (list, tuple)):
-        items = list(task)
-    elif hasattr(task, "shape") and len(task.shape) == 1:   # a NumPy or JAX array
-        items = list(np.asarray(task))
-    else:
-        raise HapjaxError(f"{what}={_short(task)} must name two materials, e.g. M8,M10")
+    items = _items(task, f"{what}={_short(task)} must name two materials, e.g. M8,M10")
     if len(items) != 2 or any(isinstance(t, str) and not t for t in items):
         raise HapjaxError(f"{what}={_short(task)} must name two materials, e.g. M8,M10")
     for t in items:
@@ -346,14 +350,7 @@ def _task_from_user(task, table: MaterialTable, name: str):
 def parse_triple(raw, what: str = "start") -> list[int]:
     """Three integers x,y,z from 'x,y,z' or a sequence (0-based voxel coordinates)."""
     msg = f"{what}={_short(raw)} must be three integers x,y,z (0-based voxel coordinates)"
-    if isinstance(raw, str):
-        parts = [p.strip() for p in raw.split(",")]
-    elif isinstance(raw, (list, tuple)):
-        parts = list(raw)
-    elif hasattr(raw, "shape") and len(raw.shape) == 1:   # a NumPy or JAX array
-        parts = list(np.asarray(raw))
-    else:
-        raise HapjaxError(msg)
+    parts = _items(raw, msg)
     vals = []
     for p in parts:
         if isinstance(p, (bool, np.bool_)):

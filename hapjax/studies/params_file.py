@@ -77,21 +77,26 @@ def yaml_loader():
 
 
 
-def load_params(path) -> dict:
-    """Read and validate a parameter file; a missing file, bad YAML, an unknown name or a bad
-    value is one HapjaxError line."""
+def read_yaml_file(path, where: str):
+    """The YAML document in `path` (`yaml_loader`); an unreadable file or bad YAML is one
+    HapjaxError line starting with `where` (parameter files and study files alike)."""
     import yaml
 
-    p = Path(path)
-    where = f"parameter file {str(p)!r}"
     try:
-        text = p.read_text()
+        text = Path(path).read_text()
     except OSError as e:
         raise HapjaxError(f"{where}: cannot be read ({e.strerror})") from None
     try:
-        doc = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as e:
         raise HapjaxError(f"{where}: unreadable YAML ({' '.join(str(e).split())})") from None
+
+
+def load_params(path) -> dict:
+    """Read and validate a parameter file; a missing file, bad YAML, an unknown name or a bad
+    value is one HapjaxError line."""
+    where = f"parameter file {str(Path(path))!r}"
+    doc = read_yaml_file(path, where)
     if doc is None:
         doc = {}
     return parse_params(doc, where)

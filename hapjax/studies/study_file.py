@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hapjax.errors import HapjaxError
-from hapjax.studies.params_file import yaml_loader
+from hapjax.studies.params_file import read_yaml_file
 
 STUDY_FORMAT = "hapjax-study/1"
 TOP_KEYS = ("name", "description", "out", "seed", "streams", "trials", "chunk", "materials", "scenarios",
@@ -59,18 +59,8 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 def read_yaml(path) -> dict:
     """Parse a study file; unreadable files and YAML errors become one-line HapjaxErrors."""
-    import yaml
-
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise HapjaxError(f"study file {str(p)!r}: cannot be read ({e.strerror})") from None
-    try:
-        doc = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as e:
-        msg = " ".join(str(e).split())
-        raise HapjaxError(f"study file {str(p)!r}: unreadable YAML ({msg})") from None
+    doc = read_yaml_file(p, f"study file {str(p)!r}")
     if not isinstance(doc, dict):
         raise HapjaxError(f"study file {str(p)!r}: must be a mapping with keys {', '.join(TOP_KEYS)}")
     return doc
