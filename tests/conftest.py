@@ -29,8 +29,13 @@ jax.config.update("jax_enable_x64", False)
 # (`_fresh_jax_caches`), so that compiled kernels do not pile up in memory over the whole
 # suite; a later module that needs the same program (same HLO) then loads it from this folder
 # instead of compiling it again.
-_XLA_CACHE = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
-atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
+# Under pytest-xdist (`-n 2`) the workers inherit the controller's folder through the
+# environment, so a kernel one worker compiled is loaded by the other; the process that made the
+# folder removes it.
+_XLA_CACHE = os.environ.get("HAPJAX_TEST_XLA_CACHE")
+if not _XLA_CACHE:
+    _XLA_CACHE = os.environ["HAPJAX_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
+    atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
 jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
 

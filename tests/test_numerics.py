@@ -104,9 +104,6 @@ def test_box_touches_are_float64_argmax(table, u, seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue 24 open: U is still scored as a float32 map; with the shipped "
-                   "(refitted) table and P(U|O) b far above 1 (b_U 10, a_U 12.6) a touch lands 0.25 log "
-                   "units below the float64 argmax, U near 1 (docs/SPEC.md, Numerics)")
 @settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(u=BOX, seed=st.integers(0, 2**20))
 def test_box_touches_are_float64_argmax_long(table, u, seed):
@@ -167,3 +164,27 @@ def test_log1mexp():
     fin = np.isfinite(want)
     np.testing.assert_allclose(got[fin], want[fin], rtol=2e-6, atol=1e-30)
     assert got[0] == -np.inf and got[-1] == 0.0
+
+
+@settings(max_examples=50, deadline=None, derandomize=True)
+@given(gaps=st.lists(st.floats(8.0, 30.0), min_size=9, max_size=9), shift=st.floats(-300.0, 0.0))
+def test_near_certain_posterior_keeps_its_entropy(gaps, shift):
+    """One material ahead of the other nine by 8–30 nats: 1 − P(M=k) is 1e-4 … 1e-13, far below
+    float32's ulp of 1. The normalised log posterior (`perception.normalize`), U from it
+    (`target.uncertainty`) and U from the probabilities (`readings.entropy_u`, the decay readings)
+    each keep U to 1e-5 relative against float64, where logsumexp's log(1 + s) and −p log p of a
+    p rounded to 1 lost up to all of it (U 1.94e-6 against 1.95e-6 moved a touch 0.15 log units)."""
+    from hapjax.model import perception as per
+    from hapjax.model import readings as rd
+    ll = np.concatenate([[0.0], -np.asarray(gaps)]) + shift
+    ll32 = np.asarray(ll, np.float32)
+    x = ll32.astype(np.float64)
+    p = np.exp(x - x.max())
+    p /= p.sum()
+    want = -np.sum(p * np.log(p)) / math.log(10)
+    lp = np.asarray(per.normalize(jnp.asarray(ll32)))
+    np.testing.assert_allclose(np.exp(lp.astype(np.float64)).sum(), 1.0, rtol=1e-6)
+    got = float(tar.uncertainty(jnp.asarray(lp)))
+    assert abs(got - want) <= 1e-5 * want, (got, want)
+    got_p = float(rd.entropy_u(jnp.exp(jnp.asarray(lp))[:, None])[0])
+    assert abs(got_p - want) <= 1e-5 * want, (got_p, want)

@@ -28,11 +28,10 @@ REPO = Path(__file__).resolve().parents[1]
 KNN3 = str(REPO / "examples" / "my_reading.py") + ":knn3"
 NEW = ("nearest-face", "nearest-decay", "nearest-all", "decay-omega", KNN3)
 REF_NAME = {KNN3: "knn3"}
-#: Replay tolerance (log score). `nearest-all` spreads a visited voxel's U over its whole Voronoi
-#: cell, so many unvisited voxels carry a near-certain U ≈ 1e-6, at the maps' clip: there float32's
-#: exp(log p) of the most likely material rounds to 1 and H loses that term (U 9.46e-7 against
-#: 1.004e-6 in float64 in the case that failed at 1e-4; 3·log of that is 0.013 in the score).
-REPLAY_TOL = {"nearest-all": 0.05}
+#: Replay tolerance (log score), per reading where it is not 1e-4: none. (`nearest-all` spreads a
+#: visited voxel's near-certain U ≈ 1e-6 over its Voronoi cell; it needed 0.05 until the
+#: normalisation and the entropy kept 1 − P(M=k) to full relative precision, SPEC "Numerics".)
+REPLAY_TOL: dict[str, float] = {}
 POLICIES = ("random-neighbour", "greedy-uncertain", "edge-oracle")
 H, B = 40, 3
 

@@ -46,8 +46,22 @@ def log_posterior(table: MaterialTable, e: jax.Array, c: jax.Array) -> jax.Array
 
 
 def normalize(log_unnorm: jax.Array) -> jax.Array:
-    """Normalise an unnormalised log posterior over the last axis (uniform prior absorbed)."""
-    return log_unnorm - jax.nn.logsumexp(log_unnorm, axis=-1, keepdims=True)
+    """Normalise an unnormalised log posterior over the last axis (uniform prior absorbed).
+
+    log Σ exp(x) is formed as m + log1p(Σ_{i≠k} exp(x_i − m)), m = x_k the (first) maximum, not
+    as m + log(Σ exp(x − m)): when one material dominates, 1 − P(M=k) = s/(1 + s) sits far below
+    float32's ulp of 1, and log(1 + s) would keep only a digit of s. The entropy U of such a
+    posterior is about s (eq:uncertainty_level_cell_v), so log P(U|O) = (a − 1) log U + … needs s
+    to full relative precision (issue 24: a 1 % error in U ≈ 2e-6 moved a touch by 0.15 log units
+    at a_U = 4).
+    """
+    x = jnp.asarray(log_unnorm)
+    m = jnp.max(x, axis=-1, keepdims=True)
+    # the other maxima (ties) count 1 each: no argmax, which XLA:CPU runs as a slow variadic reduce
+    top = x == m
+    s = (jnp.sum(jnp.where(top, 0.0, jnp.exp(x - m)), axis=-1, keepdims=True)
+         + (jnp.sum(top, axis=-1, keepdims=True) - 1).astype(x.dtype))
+    return (x - m) - jnp.log1p(s)
 
 
 def map_decision(log_post: jax.Array) -> jax.Array:

@@ -130,12 +130,29 @@ def decayed_post(x: ReadingInputs, sigma):
 def entropy_u(pT):
     """U = H(p)/log N of probabilities pT (N, V), material first; 0·log 0 = 0
     (eq:uncertainty_level_cell_v). The sum over materials is N adds of (V,) rows, which XLA:CPU
-    vectorises along V (a reduction over the minor axis of 10 fused the logs into scalar code)."""
+    vectorises along V (a reduction over the minor axis of 10 fused the logs into scalar code).
+
+    The most likely material k's term is −p_k·log1p(−r), r = Σ_{i≠k} p_i, not −p_k·log p_k: a
+    near-certain posterior has p_k within an ulp of 1 in float32, so log p_k would be 0 or −6e-8,
+    while the entropy is ≈ r, which the other terms keep to full relative precision (SPEC
+    "Numerics"; P(U|O) = B(4, 1) reads 3·log U there).
+    """
+    N = pT.shape[0]
+    best = pT[0]
+    for k in range(1, N):
+        best = jnp.maximum(best, pT[k])
     h = jnp.zeros(pT.shape[1:], pT.dtype)
-    for k in range(pT.shape[0]):
+    r = jnp.zeros(pT.shape[1:], pT.dtype)
+    taken = jnp.zeros(pT.shape[1:], bool)
+    for k in range(N):
         q = pT[k]
-        h = h - jnp.where(q > 0.0, q * jnp.log(jnp.where(q > 0.0, q, 1.0)), 0.0)
-    return h / math.log(pT.shape[0])
+        top = (q == best) & ~taken            # the first most likely material
+        taken = taken | top
+        rest = jnp.where(q > 0.0, q * jnp.log(jnp.where(q > 0.0, q, 1.0)), 0.0)
+        h = h - jnp.where(top, 0.0, rest)
+        r = r + jnp.where(top, 0.0, q)
+    h = h - best * jnp.log1p(-jnp.minimum(r, 1.0))
+    return h / math.log(N)
 
 
 def omega_of(pT, a, b):
