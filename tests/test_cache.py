@@ -30,6 +30,7 @@ def _run(tmp, cache, out, *extra):
     return r.stdout.strip().splitlines()[-1], np.load(tmp / out)
 
 
+@pytest.mark.slow  # two processes and a compile each; the executable cache is opt-in
 def test_second_process_loads_the_executable_and_gets_the_same_bits(tmp_path):
     how1, a = _run(tmp_path, tmp_path / "c", "a.npz")
     how2, b = _run(tmp_path, tmp_path / "c", "b.npz")

@@ -61,6 +61,7 @@ def test_surrogate_matches_exact_model(default_eval):
     assert calibrate.row_tv(np.asarray(h5), default_eval["counts_k4"]).mean() < 0.02
 
 
+@pytest.mark.slow  # a real calibration twice; the shipped table's reproduction stays in the default run
 def test_fit_is_deterministic_and_round_trips(tmp_path):
     cheap = dict(n_angles=1, screen_steps=40, screen_points=256, refine_steps=40,
                  refine_points=256, n_refine=1, select_points=1024, eval_trials=50)

@@ -119,6 +119,9 @@ def test_scattered_design_runs_its_rows_as_settings(tmp_path):
     assert not list(part.glob("*.png"))          # scattered points: no line or heatmap
 
 
+# a compile per static group and chunk; test_scattered_design_compiles_once_per_static_group stays
+# in the default run
+@pytest.mark.slow
 def test_design_static_columns_group_and_chunking_does_not_matter(tmp_path):
     rows = [("prior", 0.0, 12), ("nearest", 0.6, 7), ("prior", 0.6, 12), ("nearest", 0.0, 9)]
     spec = sweep.make_spec("explore", 3, design=(["fill", "noise", "max_touches"], rows),

@@ -57,7 +57,7 @@ class Runs:
         if k not in self.cache:
             self.cache[k] = simulate(self.scenarios[name], trials, table=self.table, fill=fill, tie=tie,
                                      noise=noise, max_touches=max_touches, chunk=chunk or trials,
-                                     trace=True, kernel=kernel)
+                                     trace=True, kernel=kernel, n_devices=1)
         return self.cache[k]
 
 

@@ -88,7 +88,7 @@ def test_npy_scenario_and_tasks_with_four_materials(t4, tmp_path):
         load_scenario(str(tmp_path / "s.npy"), table, start="0,0,0", task="M1,M10")
 
 
-@pytest.mark.parametrize("fill", ["nearest", "prior"])
+@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
 def test_kernel_trials_with_four_materials_match_the_reference(t4, tmp_path, fill):
     """The trial kernels take N from the table: with 4 materials the NumPy reference, fed the
     trace's samples, retraces every path."""

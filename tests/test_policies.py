@@ -26,7 +26,7 @@ from hapjax.studies.simulate import simulate
 REPO = Path(__file__).resolve().parents[1]
 MY = str(REPO / "examples" / "my_policy.py") + ":salient_neighbour"
 MOST = str(REPO / "examples" / "my_policy.py") + ":most_salient"
-H, B = 30, 3
+H, B = 40, 4       # test_explore's and test_readings' (one compile for the same static settings)
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def table():
 
 @pytest.fixture(scope="module")
 def scenarios(table):
-    return {n: dataclasses.replace(sc, name="po") for n, sc in builtin_scenarios(table).items()}
+    return {n: dataclasses.replace(sc, name="kt") for n, sc in builtin_scenarios(table).items()}
 
 
 @pytest.fixture(scope="module")
@@ -148,6 +148,7 @@ def test_my_policy_generic_equals_dense(runs):
 
 
 # ---------------------------------------------------------------- everywhere a policy is named
+@pytest.mark.slow  # a tour of four commands; the default run keeps the policy in explore (test_readings)
 def test_my_policy_through_explore_sweep_design_and_study(tmp_path, capsys):
     out = tmp_path / "e"
     assert main(["explore", "--scenario", "I", "--trials", "2", "--max-touches", "8", "--policy", MY,

@@ -49,7 +49,7 @@ def _batch(table, scenario, reading, n, slots, horizon=37, policy="pi_tar", kern
     return run_batch(table, scenario, p, trial_keys(0, np.arange(n)), cfg, True, kernel, None, slots)
 
 
-@pytest.mark.parametrize("reading", ["nearest-decay", pytest.param(KNN3, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("reading", [pytest.param(r, marks=pytest.mark.slow) for r in ("nearest-decay", KNN3)])
 def test_trials_do_not_depend_on_the_slots(table, scenario, reading):
     """6 trials through 2, 3 and 6 slots (a horizon of 37, not a multiple of the pool's block
     of touches): every result and every touch of the trace identical."""
@@ -73,6 +73,9 @@ def test_one_trial_per_slot_matches_many_per_slot_on_a_policy(table, scenario):
         np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)), err_msg=f)
 
 
+# a compile per chunk and device count; the default run keeps the fast kernel's chunk and device
+# tests (test_explore) and the pool's one-trial-per-slot test
+@pytest.mark.slow
 def test_trials_do_not_depend_on_chunk_or_devices(table, scenario):
     """`simulate` on the generic kernel: chunks of 3 on two devices (slots refilled within each
     device's share) give the trials of one chunk of 9 on one device."""

@@ -33,7 +33,9 @@ REF_NAME = {KNN3: "knn3"}
 #: normalisation and the entropy kept 1 − P(M=k) to full relative precision, SPEC "Numerics".)
 REPLAY_TOL: dict[str, float] = {}
 POLICIES = ("random-neighbour", "greedy-uncertain", "edge-oracle")
-H, B = 40, 3
+#: test_explore's horizon, trial count and scenario name: the runs with the same static settings
+#: (the window kernel's, the dense kernel's) are one compile for both files (the session's XLA cache)
+H, B = 40, 4
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +45,7 @@ def table():
 
 @pytest.fixture(scope="module")
 def scenarios(table):
-    return {n: dataclasses.replace(sc, name="rd") for n, sc in builtin_scenarios(table).items()}
+    return {n: dataclasses.replace(sc, name="kt") for n, sc in builtin_scenarios(table).items()}
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +62,13 @@ def runs(table, scenarios):
 
 
 # ---------------------------------------------------------------- kernels agree
-@pytest.mark.parametrize("reading", NEW)
+#: the kernels-agree check for every reading runs under -m slow; the default run keeps a reading
+#: with the face rule and the user reading of a file (each reading's replay against its NumPy
+#: reference below runs by default)
+AGREE = [r if r in ("nearest-face", KNN3) else pytest.param(r, marks=pytest.mark.slow) for r in NEW]
+
+
+@pytest.mark.parametrize("reading", AGREE)
 def test_generic_equals_dense(runs, reading):
     """The generic kernel's incremental bookkeeping (nearest visited voxel, path, posteriors)
     gives the dense kernel's trials, which recompute every input from the evidence."""
@@ -76,7 +84,7 @@ def test_policies_generic_equals_dense(runs, policy):
     assert_same_trials(fast, dense, 2, f"I/{policy}")
 
 
-@pytest.mark.parametrize("reading,tie", [("nearest", "first"), ("prior", "random"),
+@pytest.mark.parametrize("reading,tie", [("nearest", "first"), pytest.param("prior", "random", marks=pytest.mark.slow),
                                          pytest.param("nearest", "random", marks=pytest.mark.slow),
                                          pytest.param("prior", "first", marks=pytest.mark.slow)])
 def test_generic_kernel_gives_the_window_kernels_trials(runs, reading, tie):
@@ -251,6 +259,7 @@ def test_cli_reading_and_policy_and_fill_alias(tmp_path, capsys):
     assert hapjax.simulate("I", 2, fill="prior", max_touches=6).config.reading == "prior"
 
 
+@pytest.mark.slow  # a sweep that compiles per reading and policy (test_streams sweeps a reading's σ by default)
 def test_sweep_over_readings_and_policies(tmp_path, capsys):
     """`reading`, `policy` and `u_sigma` sweep like any parameter: one results row per setting with
     their columns; `fill` and `reading` together are refused."""

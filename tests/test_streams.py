@@ -54,6 +54,7 @@ def test_a_setting_gives_the_same_trials_wherever_it_sits(tmp_path):
     assert [int(x[1]) for x in _trials(alone, 0)] == run.l.tolist()
 
 
+@pytest.mark.slow  # a second sweep compile; the position rule stays in the default run
 def test_a_parameter_the_reading_ignores_leaves_the_trials_alone(tmp_path):
     out = _sweep(tmp_path, "u", [("u_sigma", "0.5,1,2"), ("max_touches", "12")])
     assert _trials(out, 0) == _trials(out, 1) == _trials(out, 2)

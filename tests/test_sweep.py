@@ -338,6 +338,9 @@ def reference(tmp_path_factory):
     return out
 
 
+# two fresh processes; n_devices=1 against the default's two runs in-process
+# (test_fewer_devices_than_local)
+@pytest.mark.slow
 def test_one_or_two_devices_give_identical_files(reference, tmp_path):
     out = tmp_path / "one"
     r = _run(SLOW + ["--chunk", "5", "--out", str(out)], devices=1)

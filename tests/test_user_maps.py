@@ -159,6 +159,7 @@ def test_scenario_objects_never_dumped():
 
 # ---------------------------------------------------------------- the CLI and study files run them
 
+@pytest.mark.slow  # the study-file sweep of a .npy map stays in the default run
 def test_npy_map_sweeps_from_the_cli_like_explore(npy, tmp_path, capsys):
     out = tmp_path / "sw"
     argv = ["sweep", "--study", "explore", "--scenario", npy, "--start", "3,5,0", "--task", "M8,M10",

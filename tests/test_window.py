@@ -77,7 +77,7 @@ def test_window_equals_incremental(table, scenarios, fill, tie):
         assert w.n_full.shape == (B, 2)
 
 
-@pytest.mark.parametrize("fill", ["nearest", "prior"])
+@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
 def test_tiny_windows_go_through_every_level(table, scenarios, fill):
     """Windows of half-width 1 and 2 prove few touches: most go on to the second window and to
     the full grid, through both the gathered slots and the whole-batch branch. The trials stay
@@ -229,9 +229,10 @@ def test_block_normals_are_the_per_touch_draws():
     keys = ex.trial_keys(4, np.arange(3))
     js = jnp.arange(ex.BLOCK) + 16
     batched = jax.vmap(lambda j: jax.vmap(lambda k: ex.touch_normals(k, j))(keys))(js)
+    one = jax.jit(ex.touch_normals)          # one compile for every (key, j), not one per eager op
     for i in range(3):
         for t, j in enumerate(np.asarray(js)):
-            np.testing.assert_array_equal(np.asarray(batched[t, i]), np.asarray(ex.touch_normals(keys[i], int(j))))
+            np.testing.assert_array_equal(np.asarray(batched[t, i]), np.asarray(one(keys[i], int(j))))
 
 
 def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
@@ -241,7 +242,8 @@ def test_inhibition_is_finite_at_and_beyond_the_largest_distance():
     i = np.asarray(tar.inhibition(d, jnp.float32(1.01), jnp.float32(9.0)))
     assert np.all(np.isfinite(i)) and np.all((i >= 0) & (i <= 1)), i
     for shape in [(9, 11, 5), (30, 60, 1), (31, 7, 3)]:
-        t = jax.vmap(lambda q, shape=shape: ex.log_inhibition_table(q, shape))(ex.broadcast_params(ExploreParams(), 3))
+        t = jax.jit(jax.vmap(lambda q, shape=shape: ex.log_inhibition_table(q, shape)))(
+            ex.broadcast_params(ExploreParams(), 3))
         assert np.all(np.isfinite(np.asarray(t))), shape
 
 

@@ -48,6 +48,51 @@ def _changed(best: dict) -> str:
     return ", ".join(out) or "the paper's parameters"
 
 
+def _at_edge(best: dict, config: dict, tol: float = 0.02) -> list[str]:
+    """The fitted names whose best value lies within `tol` of its box's end, on the fit's own
+    scale (`config.yaml`'s parameters and scales): where the fit pressed against the box."""
+    import math
+
+    def on_scale(x, scale):
+        if scale == "log(x - 1)":
+            return math.log(x - 1.0)
+        if scale == "log(x)":
+            return math.log(x)
+        return x
+
+    out = []
+    scales = config.get("scales", {})
+    for name, (lo, hi) in config.get("parameters", {}).items():
+        if name not in best:
+            continue
+        sc = scales.get(name, "linear")
+        a, b, x = (on_scale(float(v), sc) for v in (lo, hi, best[name]))
+        u = (x - a) / (b - a)
+        if u <= tol:
+            out.append(f"{name} at its low end {float(lo):g}")
+        elif u >= 1.0 - tol:
+            out.append(f"{name} at its high end {float(hi):g}")
+    return out
+
+
+def _second_seeds(folder: Path, name: str) -> list[tuple[str, float, float | None]]:
+    """(folder, best fit objective, validated Σ z²) of the same reading's fit in every sibling
+    study folder `table2_fit_*` (another seed of the same fit)."""
+    out = []
+    for other in sorted(folder.parent.glob(folder.name + "_*")):
+        p = other / name
+        if (p / "history.csv").exists():
+            from hapjax.studies.fit import best_of, read_history
+
+            obj = float(best_of(read_history(p / "history.csv"))["objective"])
+            val = None
+            if (p / "validation.csv").exists():
+                val = sum(float(r["z"]) ** 2 for r in _rows(p / "validation.csv")
+                          if r["quantity"] in ("l", "gamma_per_l"))
+            out.append((other.name, obj, val))
+    return out
+
+
 def fit_section(out_dir) -> list[str]:
     """The section's Markdown lines (`out_dir`: the folder REPORT.md is written to)."""
     L = ["## Can the paper's model give the paper's Table II?\n"]
@@ -94,10 +139,19 @@ def fit_section(out_dir) -> list[str]:
         hist = read_history(p / "history.csv")
         best = load_params(p / "best.yaml")
         summary.append((name, total, zs, edge, len(hist), best_of(hist)))
+        import yaml
+
+        cfg = yaml.safe_load((p / "config.yaml").read_text()) if (p / "config.yaml").exists() else {}
+        edge_names = _at_edge(best, cfg or {})
+        seeds = "".join(f" Seed {oname.rpartition('_')[2].removeprefix('seed')} ({oname}): best objective "
+                        f"{obj:.1f}" + (f", validated Σ z² {v:.1f}" if v is not None else "") + "."
+                        for oname, obj, v in _second_seeds(folder, name))
         configs.append(f"- `{name}` ({len(hist)} configurations evaluated, best objective "
-                       f"{float(best_of(hist)['objective']):.1f} on the fit's own trials): {_changed(best)}; "
-                       f"[best.yaml]({FIT_DIR.as_posix()}/{name}/best.yaml), "
-                       f"[validation.csv]({FIT_DIR.as_posix()}/{name}/validation.csv).")
+                       f"{float(best_of(hist)['objective']):.1f} on the fit's own trials, validated Σ z² "
+                       f"{total:.1f}): {_changed(best)}; "
+                       + (f"at the box's edge: {', '.join(edge_names)}; " if edge_names else "")
+                       + f"[best.yaml]({FIT_DIR.as_posix()}/{name}/best.yaml), "
+                       f"[validation.csv]({FIT_DIR.as_posix()}/{name}/validation.csv)." + seeds)
     if not summary:
         return L[:1] + ["The fit folder holds no finished validation.\n"]
     L.append("\nEach cell: the validated mean (its z in brackets). The best configuration of each reading, "
