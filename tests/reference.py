@@ -341,7 +341,7 @@ def numpy_trial(table_arrays, materials, start, task, params=None, fill="nearest
                 exhausted=exhausted, tie_follows=tie_follows, max_gap=max_gap)
 
 
-def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill="nearest"):
+def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill="nearest", omega_grid=False):
     """Score each touch of a recorded trial against the float64 argmax: the same maps as `maps`
     (readings 'nearest' and 'prior'), kept incrementally and with the Beta and normal densities
     written out (SciPy's per-call overhead dominated), so that a 100-touch trial replays in a
@@ -349,6 +349,8 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
 
     Args:
       path: (l, 3) the voxels touched, in order; samples: (l, 2) the (e, c) sensed at each.
+      omega_grid: Ω rounded to hapjax's grid of 2^-20 (`target.omega`, SPEC "Numerics"), in
+        float64: S is then the engine's S wherever float32 and float64 round Ω to the same point.
 
     Returns:
       (gaps, best): for touch j = 1 … l − 1, gaps[j − 1] = max_v score(v) − score(v_j), with the
@@ -396,6 +398,8 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
         q = p[p > 0]
         LU[v] = log_density(-np.sum(q * np.log(q)) / math.log(N), aU, bU)
         Om[v] = (1.0 - (p[b] - p[a])) / 2.0
+        if omega_grid:
+            Om[v] = np.round(Om[v] * 2.0**20) / 2.0**20
         d2v = np.sum((xyz - xyz[v]) ** 2, axis=-1)
         closer = d2v < mind                  # strict: equidistant keeps the earlier visit
         owner, mind = np.where(closer, v, owner), np.where(closer, d2v, mind)

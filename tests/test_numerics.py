@@ -64,7 +64,8 @@ def off_argmax(table, run, params, fill):
     for i in range(len(run.l)):
         l = int(run.l[i])
         samples = np.stack([run.e[i, :l], run.c[i, :l]], axis=-1).astype(np.float64)
-        gaps, best = R.replay_gaps(table.as_numpy(), m, task, run.path[i, :l], samples, params, fill)
+        gaps, best = R.replay_gaps(table.as_numpy(), m, task, run.path[i, :l], samples, params, fill,
+                                     omega_grid=True)
         n += len(gaps)
         for j in np.flatnonzero(gaps > TOL):
             bad.append((i, int(j) + 1, float(gaps[j]), tuple(run.path[i, j + 1].tolist()),
