@@ -17,6 +17,10 @@ import pytest
 # Two host devices so sharding tests can run on a CPU-only machine; float32 everywhere.
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+# Under pytest-xdist each worker runs its XLA programs on one thread: the workers already share the
+# cores, and two Eigen pools of all the cores each would fight over them
+if os.environ.get("PYTEST_XDIST_WORKER") and "xla_cpu_multi_thread_eigen" not in os.environ["XLA_FLAGS"]:
+    os.environ["XLA_FLAGS"] += " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 # no persistent compilation cache in tests (the CLI enables one by default): hermetic runs
 os.environ.setdefault("HAPJAX_CACHE", "off")
 
