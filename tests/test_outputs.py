@@ -149,6 +149,31 @@ def test_unwritable_cache_is_refused(tmp_path, monkeypatch):
     assert enable_compilation_cache() is None
 
 
+def test_the_api_keeps_compiled_kernels_unless_told_otherwise(tmp_path):
+    """`hapjax.simulate`/`sweep`/`reproduce` turn on JAX's persistent cache at their first call
+    (`xla_cache.enable_for_api`): in HAPJAX_CACHE's folder; not with HAPJAX_CACHE=off; never over
+    a folder the caller gave JAX. A fresh process each (this one has the suite's own folder)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import jax, sys\n"
+            "if sys.argv[1] != '-': jax.config.update('jax_compilation_cache_dir', sys.argv[1])\n"
+            "from hapjax.engine.xla_cache import enable_for_api\n"
+            "enable_for_api(); print(jax.config.jax_compilation_cache_dir)")
+
+    def folder(cache, mine="-"):
+        env = {k: v for k, v in os.environ.items() if k not in ("HAPJAX_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+        env["HAPJAX_CACHE"] = cache
+        r = subprocess.run([sys.executable, "-c", code, mine], env=env, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.strip()
+
+    assert folder(str(tmp_path / "c")) == str(tmp_path / "c")
+    assert folder("off") == "None"
+    assert folder(str(tmp_path / "c"), mine=str(tmp_path / "mine")) == str(tmp_path / "mine")
+
+
 def test_reversed_range_is_refused(tmp_path, capsys):
     from hapjax.studies.sweep.spec import parse_values
 

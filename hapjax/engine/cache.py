@@ -74,7 +74,7 @@ def folder() -> Path | None:
     Off unless HAPJAX_EXECUTABLES=1: a generic-kernel executable serialized by one process and
     loaded by another failed at its first device-to-host copy on jax/jaxlib 0.10.2 XLA:CPU
     ("NOT_FOUND: Function iota_subtract_fusion not found"), so until that is understood the
-    default is JAX's own persistent compilation cache (`hapjax.io.cli.enable_compilation_cache`)."""
+    default is JAX's own persistent compilation cache (`hapjax.engine.xla_cache.enable_compilation_cache`)."""
     if os.environ.get("HAPJAX_EXECUTABLES", "").strip().lower() not in ("1", "on", "yes", "true"):
         return None
     root = cache_root()

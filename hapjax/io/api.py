@@ -77,7 +77,10 @@ def sweep(study: str = "explore", trials: int = 10, sets=None, *, scenarios=None
     """
     import tempfile
 
+    from hapjax.engine.xla_cache import enable_for_api
     from hapjax.studies.sweep import DEFAULT_CHUNK, execute, make_spec, prepare_sweep
+
+    enable_for_api()
 
     spec = make_spec(study, trials, sets or (), scenarios=scenarios, materials=materials, seed=seed,
                      design=design)
@@ -92,7 +95,9 @@ def sweep(study: str = "explore", trials: int = 10, sets=None, *, scenarios=None
 def reproduce(out="results", cfg=None, quiet: bool = False, force: bool = False) -> dict:
     """Every published result of the paper into `out`, figures and REPORT.md included (as
     `hapjax reproduce`; `hapjax.studies.reproduce.reproduce` with the io layer's drawer)."""
+    from hapjax.engine.xla_cache import enable_for_api
     from hapjax.io.draw import DRAW
     from hapjax.studies.reproduce import reproduce as run
 
+    enable_for_api()
     return run(out, cfg, quiet=quiet, force=force, draw=DRAW)

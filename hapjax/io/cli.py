@@ -13,6 +13,7 @@ import pkgutil
 import sys
 
 from hapjax import __version__
+from hapjax.engine.xla_cache import enable_compilation_cache  # noqa: F401 (part of the CLI's API)
 from hapjax.errors import HapjaxError
 
 
@@ -78,46 +79,6 @@ def use_every_core() -> int | None:
         return None
     os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
     return n
-
-
-def enable_compilation_cache() -> str | None:
-    """Keep compiled kernels on disk between runs (JAX's persistent compilation cache).
-
-    The folder is $HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax/xla (~/.cache/hapjax/xla);
-    HAPJAX_CACHE=off disables it. A later run of the same command then loads the kernels instead
-    of compiling them. Returns the folder, or None when disabled (or the default folder is not
-    writable).
-
-    Raises:
-      HapjaxError: HAPJAX_CACHE names a folder that cannot be created or written.
-    """
-    import os
-    from pathlib import Path
-
-    where = os.environ.get("HAPJAX_CACHE")
-    if where and where.lower() in ("off", "0", "none", "false"):
-        return None
-    path = Path(where) if where else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hapjax" / "xla"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        ok = os.access(path, os.W_OK | os.X_OK)
-    except OSError:
-        ok = False
-    if not ok:
-        if where:
-            raise HapjaxError(f"HAPJAX_CACHE={where!r} is not a writable folder; "
-                              "set it to one, or HAPJAX_CACHE=off")
-        return None
-    if "jax" not in sys.modules:
-        # JAX reads these when it is imported: a command that never needs JAX never imports it
-        os.environ["JAX_COMPILATION_CACHE_DIR"] = str(path)
-        os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.5"
-        return str(path)
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-    return str(path)
 
 
 def main(argv=None) -> int:

@@ -19,7 +19,7 @@ from importlib import resources
 import jax
 import numpy as np
 
-from hapjax.engine import cache
+from hapjax.engine import cache, xla_cache
 from hapjax.engine.cache import broadcast_params, trial_keys  # the kernels', executables kept
 from hapjax.engine.devices import (
     batch_mesh,
@@ -156,6 +156,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     Returns:
       ExploreRun with NumPy arrays.
     """
+    xla_cache.enable_for_api()        # a second process loads the kernels instead of compiling them
     if trials < 1:
         raise HapjaxError(f"trials={trials!r} must be ≥ 1")
     if chunk is not None and chunk < 1:
