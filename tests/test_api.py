@@ -89,8 +89,9 @@ def test_layers_point_one_way():
 
 def test_summary_json_intervals_respect_ranges(tmp_path, capsys):
     out = tmp_path / "e"
-    assert main(["explore", "--scenario", "II", "--trials", "3", "--max-touches", "5", "--quiet",
+    # test_fit's explore settings (Scenario I, 2 trials, 8 touches): one compile for both
+    assert main(["explore", "--scenario", "I", "--trials", "2", "--max-touches", "8", "--quiet",
                  "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert 0 <= s["l"]["ci95"][0] <= s["l"]["mean"] <= s["l"]["ci95"][1] <= 5
+    assert 0 <= s["l"]["ci95"][0] <= s["l"]["mean"] <= s["l"]["ci95"][1] <= 8
     assert np.all(np.asarray(s["gamma_per_l"]["ci95"]) >= 0)
