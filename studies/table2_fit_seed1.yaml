@@ -1,27 +1,9 @@
-# The same fit as studies/table2_fit.yaml on another seed (seed 1), for two of its readings:
-# whether a second seed lands on the same objective tells a converged fit from a lucky one.
+# studies/table2_fit.yaml's nearest and nearest-face fits on another seed (seed 1): whether a second
+# seed lands on the same objective tells a converged fit from a lucky one. Everything but the seed,
+# the name and the folder must stay as in table2_fit.yaml (tests/test_fit.py checks it); REPORT.md's
+# fit section quotes this folder's objectives beside the first seed's.
+#
 #   hapjax study studies/table2_fit_seed1.yaml      # -> results/studies/table2_fit_seed1/
-#
-# Table II as an inverse problem (docs/fit.md): is there a configuration of the paper's model that
-# gives the paper's paths? For each reading of unvisited voxels, CMA-ES (pycma) fits the eight π_tar
-# parameters, the reading's σ where it has one, and the stop rule's coverage fraction to the six
-# Table II means (l and Γ/l in Scenarios I–III), measured in the paper's standard errors
-# (σ / √10; Γ/l's σ floored at 0.05, its printing's rounding).
-#
-#   hapjax study studies/table2_fit.yaml            # -> results/studies/table2_fit/<reading>/
-#
-# The box: every π_tar parameter 0.1×–10× its default on a log scale; α and β through α − 1 and
-# β − 1 (α − 1 = 0.01 × 0.1…10; β − 1 = 8 × 0.1…10, since β must stay above 1); σ 0.2×–4×;
-# stop_coverage 0.5–1 (linear). The start is the paper's parameters (SPEC defaults).
-#
-# Each generation's population is one sweep over design points, scenarios I–III, every member on
-# the same trial keys (common random numbers). Rerun the same command to resume a killed fit from
-# its last finished generation; the same seed writes the same bytes.
-#
-# Budget: 16 members × 120 generations × 3 scenarios × 16 trials = 92,160 trials per reading
-# (a few million touches), then 3 × 1,000 validation trials; sized from the touches/s of a
-# scaled-down copy of this file on the 2-core machine (docs/fit.md "Budget"). Each reading's
-# provenance.json records the touches/s of its own run.
 name: table2_fit_seed1
 out: results/studies/table2_fit_seed1
 seed: 1

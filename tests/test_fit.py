@@ -357,3 +357,14 @@ def test_reproduce_takes_params(tmp_path, capsys, monkeypatch):
     assert main(["reproduce", "--params", str(p), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "explore --params" in err and err.count("\n") == 1
+
+
+def test_the_second_seed_file_is_the_fit_on_another_seed():
+    """studies/table2_fit_seed1.yaml: table2_fit.yaml's sub-studies it names, exactly, on another
+    seed (so REPORT.md's comparison of the two seeds compares the same fit)."""
+    first = yaml.safe_load((REPO / "studies" / "table2_fit.yaml").read_text())
+    second = yaml.safe_load((REPO / "studies" / "table2_fit_seed1.yaml").read_text())
+    assert second["seed"] != first["seed"] and second["out"] != first["out"]
+    assert {k: v for k, v in second.items() if k not in ("seed", "out", "name", "studies")} == \
+        {k: v for k, v in first.items() if k not in ("seed", "out", "name", "studies")}
+    assert second["studies"] and all(second["studies"][n] == first["studies"][n] for n in second["studies"])

@@ -7,8 +7,11 @@ its own), so that a second process loads the kernels instead of compiling them.
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
+from hapjax.engine.cache import OFF
 from hapjax.errors import HapjaxError
 
 _DONE = [False]
@@ -25,11 +28,8 @@ def enable_compilation_cache() -> str | None:
     Raises:
       HapjaxError: HAPJAX_CACHE names a folder that cannot be created or written.
     """
-    import os
-    from pathlib import Path
-
     where = os.environ.get("HAPJAX_CACHE")
-    if where and where.lower() in ("off", "0", "none", "false"):
+    if where and where.strip().lower() in OFF:       # the executables cache's words (engine.cache)
         return None
     path = Path(where) if where else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hapjax" / "xla"
     try:

@@ -13,7 +13,7 @@ import pkgutil
 import sys
 
 from hapjax import __version__
-from hapjax.engine.xla_cache import enable_compilation_cache  # noqa: F401 (part of the CLI's API)
+from hapjax.engine.xla_cache import enable_compilation_cache
 from hapjax.errors import HapjaxError
 
 

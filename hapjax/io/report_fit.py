@@ -13,6 +13,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import yaml
+
 FIT_DIR = Path("studies") / "table2_fit"
 #: |z| at or below this is "within the paper's noise" (a 95 % band of its ten-trial means)
 Z_OK = 2.0
@@ -49,46 +51,41 @@ def _changed(best: dict) -> str:
 
 
 def _at_edge(best: dict, config: dict, tol: float = 0.02) -> list[str]:
-    """The fitted names whose best value lies within `tol` of its box's end, on the fit's own
-    scale (`config.yaml`'s parameters and scales): where the fit pressed against the box."""
-    import math
+    """The fitted names whose best value lies within `tol` of its box's end on the fit's own
+    [0, 1] scale (`FitMethod.encode` of `config.yaml`'s boxes): where the fit pressed against
+    the box."""
+    from hapjax.studies.fit import FitMethod
 
-    def on_scale(x, scale):
-        if scale == "log(x - 1)":
-            return math.log(x - 1.0)
-        if scale == "log(x)":
-            return math.log(x)
-        return x
-
+    boxes = {n: tuple(float(v) for v in b) for n, b in config.get("parameters", {}).items() if n in best}
+    if not boxes:
+        return []
+    m = FitMethod(names=tuple(boxes), bounds=tuple(boxes.values()), fixed=(), scenarios=(), trials=1,
+                  population=1, generations=1)
     out = []
-    scales = config.get("scales", {})
-    for name, (lo, hi) in config.get("parameters", {}).items():
-        if name not in best:
-            continue
-        sc = scales.get(name, "linear")
-        a, b, x = (on_scale(float(v), sc) for v in (lo, hi, best[name]))
-        u = (x - a) / (b - a)
+    for (name, (lo, hi)), u in zip(boxes.items(), m.encode(best)):
         if u <= tol:
-            out.append(f"{name} at its low end {float(lo):g}")
+            out.append(f"{name} at its low end {lo:g}")
         elif u >= 1.0 - tol:
-            out.append(f"{name} at its high end {float(hi):g}")
+            out.append(f"{name} at its high end {hi:g}")
     return out
+
+
+def _validated_z2(path: Path) -> float:
+    """Σ z² of l and Γ/l over the scenarios of a fit's validation.csv."""
+    return sum(float(r["z"]) ** 2 for r in _rows(path) if r["quantity"] in ("l", "gamma_per_l"))
 
 
 def _second_seeds(folder: Path, name: str) -> list[tuple[str, float, float | None]]:
     """(folder, best fit objective, validated Σ z²) of the same reading's fit in every sibling
     study folder `table2_fit_*` (another seed of the same fit)."""
+    from hapjax.studies.fit import best_of, read_history
+
     out = []
     for other in sorted(folder.parent.glob(folder.name + "_*")):
         p = other / name
         if (p / "history.csv").exists():
-            from hapjax.studies.fit import best_of, read_history
-
             obj = float(best_of(read_history(p / "history.csv"))["objective"])
-            val = None
-            if (p / "validation.csv").exists():
-                val = sum(float(r["z"]) ** 2 for r in _rows(p / "validation.csv")
-                          if r["quantity"] in ("l", "gamma_per_l"))
+            val = _validated_z2(p / "validation.csv") if (p / "validation.csv").exists() else None
             out.append((other.name, obj, val))
     return out
 
@@ -139,8 +136,6 @@ def fit_section(out_dir) -> list[str]:
         hist = read_history(p / "history.csv")
         best = load_params(p / "best.yaml")
         summary.append((name, total, zs, edge, len(hist), best_of(hist)))
-        import yaml
-
         cfg = yaml.safe_load((p / "config.yaml").read_text()) if (p / "config.yaml").exists() else {}
         edge_names = _at_edge(best, cfg or {})
         seeds = "".join(f" Seed {oname.rpartition('_')[2].removeprefix('seed')} ({oname}): best objective "
