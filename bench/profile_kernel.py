@@ -56,7 +56,7 @@ def main(argv=None):
 
     tab = hapjax.load_table()
     sc = dataclasses.replace(hapjax.load_scenario(a.scenario, tab), name="")
-    cfg = hapjax.ExploreConfig(fill=a.fill, horizon=100)
+    cfg = hapjax.ExploreConfig(reading=a.fill, horizon=100)
     p = broadcast_params(hapjax.ExploreParams(), a.batch)
     keys = [trial_keys(0, np.arange(i * a.batch, (i + 1) * a.batch)) for i in range(a.batches)]
     compiled = run_batch.lower(tab, sc, p, keys[0], cfg, False, "fast", None).compile()

@@ -94,6 +94,29 @@ def test_generic_kernel_gives_the_window_kernels_trials(runs, reading, tie):
                            f"{name}/{reading}/{tie}")
 
 
+#: the cell-wise readings the window kernel runs (`readings.CELLS`); its trials against the
+#: generic kernel's for each, by default for `nearest-decay` (U evaluated in the window by
+#: entropy; tests/test_cells.py runs every cell-wise reading on the window kernel)
+CELLWISE = [r if r == "nearest-decay" else pytest.param(r, marks=pytest.mark.slow)
+            for r, c in rd.CELLS.items() if c.window]
+#: far from the defaults: P(U|O) = B(3, 2), whose sup over a tile's U can lie inside it, b_S ≠ 1,
+#: a wide σ; traced, so the same compiles as the defaults. (Not b_U < 1: the decay readings' U
+#: then scores best within float32's last digits of 1, where kernels that round alike only up to
+#: an ulp part at near-ties: SPEC "Numerics".)
+OFF_DEFAULTS = ExploreParams(beta_U_a=3.0, beta_U_b=2.0, beta_S_b=1.5, u_sigma=3.0, alpha=1.02)
+
+
+@pytest.mark.parametrize("reading", CELLWISE)
+def test_window_kernel_gives_the_generic_kernels_trials(runs, reading):
+    """A cell-wise reading on the window kernel (lazy U, hull bounds) gives the generic kernel's
+    trials bit for bit, at the defaults and off them."""
+    for params in (None, OFF_DEFAULTS):
+        for name in ("I", "II", "III"):
+            w = runs(name, reading, params=params)
+            assert w.config.windowed
+            assert_same_trials(w, runs(name, reading, kernel="generic", params=params), B, f"{name}/{reading}/{params}")
+
+
 # ---------------------------------------------------------------- replay against the reference
 @pytest.mark.parametrize("reading", NEW)
 def test_replay_against_reference(runs, table, scenarios, reading, record_property):

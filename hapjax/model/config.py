@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from hapjax.errors import HapjaxError
 from hapjax.model.policies import resolve_policy
-from hapjax.model.readings import resolve_reading
+from hapjax.model.readings import cell_of, resolve_reading
 
 #: The readings `fill` names (the older name of `reading`); the window kernel implements them.
 FILLS = ("nearest", "prior")
@@ -60,5 +60,13 @@ class ExploreConfig:
 
     @property
     def fast(self) -> bool:
-        """The window kernel implements this configuration (π_tar with `nearest` or `prior`)."""
+        """Every kernel implements this configuration (π_tar with `nearest` or `prior`)."""
         return self.policy == "pi_tar" and self.reading in FILLS
+
+    @property
+    def windowed(self) -> bool:
+        """The window kernel runs this configuration: π_tar with `nearest`, `prior` or a cell-wise
+        reading it runs by default (`readings.CELLS`, `Cell.window`); the others run on the
+        generic kernel."""
+        cell = cell_of(self.reading)
+        return self.fast or (self.policy == "pi_tar" and cell is not None and cell.window)

@@ -122,9 +122,7 @@ def decayed_post(x: ReadingInputs, sigma):
     (d = 0, w = 1 and p = its own posterior at a visited voxel): probabilities, (N, V) — material
     first (`post_nearest`), so that `entropy_u` and `omega_of` run along the voxels
     (docs/performance.md)."""
-    N = x.post_nearest.shape[0]
-    w = jnp.exp(-x.d2_nearest / (2.0 * sigma * sigma))
-    return w[None, :] * x.post_nearest + ((1.0 - w) / N)[None, :]
+    return decay_mix(x.post_nearest, x.d2_nearest, sigma)
 
 
 def entropy_u(pT):
@@ -173,6 +171,85 @@ def decay_omega(x: ReadingInputs, params) -> ReadingMaps:
     p = decayed_post(x, params.u_sigma)
     omega = jnp.where(x.visited, x.omega, omega_of(p, x.task[0], x.task[1]))
     return ReadingMaps(omega, jnp.where(x.visited, x.U, entropy_u(p)))
+
+
+# ============================================================================ cells
+
+class CellInputs(NamedTuple):
+    """A batch of n voxels, each seen through its nearest visited voxel (its *owner*): the owner's
+    posterior as probabilities `post` (N, n), material first, and its own Ω and U (n,); the
+    voxel's squared distance to it `d2` (n,) float32 (0: the voxel is its own owner, visited)."""
+
+    post: jax.Array
+    omega: jax.Array
+    U: jax.Array
+    d2: jax.Array
+
+
+class Cell(NamedTuple):
+    """A reading written cell-wise: Ω and U of a voxel as functions of its owner and its squared
+    distance d² to it alone (`CellInputs`), so the window kernel can update the touched voxel's
+    Voronoi cell, evaluate U where it scores, and bound the rest of the grid.
+
+    `omega(c, params, task)` and `U(c, params)` give (n,); `omega` None means the owner's own Ω
+    over the whole cell. `window`: the window kernel runs the reading by default (else the
+    generic kernel does, where the window's proof fails too often to pay: docs/performance.md). Both must be monotone in d² from their value at the owner's d² toward
+    their value at d² = ∞ (each voxel of a tile at distance ≥ d₀ then lies between the values
+    at d₀ and at ∞: the kernel's tile bounds, `engine.kernels.cells`). The tests hold each
+    built-in cell to its reading, voxel for voxel, and the window kernel to the generic
+    kernel's trials.
+    """
+
+    U: Callable
+    omega: Callable | None = None
+    window: bool = True
+
+
+def decay_mix(post, d2, sigma, N: int | None = None):
+    """p = w·p_n + (1 − w)/N, w = exp(−d²/(2σ²)), of probabilities post (N, n) (`decayed_post`);
+    `N` the number of materials when post holds only some of their rows."""
+    N = post.shape[0] if N is None else N
+    w = jnp.exp(-d2 / (2.0 * sigma * sigma))
+    return w[None, :] * post + ((1.0 - w) / N)[None, :]
+
+
+def _face_u(c: CellInputs, params):
+    return jnp.where(c.d2 <= 1.0, c.U, 1.0)
+
+
+def _all_u(c: CellInputs, params):
+    return c.U
+
+
+def _decay_u(c: CellInputs, params):
+    return entropy_u(decay_mix(c.post, c.d2, params.u_sigma))
+
+
+def _decay_omega_u(c: CellInputs, params):
+    return jnp.where(c.d2 == 0.0, c.U, entropy_u(decay_mix(c.post, c.d2, params.u_sigma)))
+
+
+def _decay_omega_omega(c: CellInputs, params, task):
+    rows = jnp.stack([jnp.take(c.post, task[0], axis=0), jnp.take(c.post, task[1], axis=0)])
+    return jnp.where(c.d2 == 0.0, c.omega, omega_of(decay_mix(rows, c.d2, params.u_sigma, c.post.shape[0]), 0, 1))
+
+
+#: The built-in readings written cell-wise (`Cell`). `nearest` is the window kernel's own case (U
+#: changes at the touched voxel only), `prior` its other one. Under `nearest-all` and
+#: `decay-omega` the score is flat away from ô but for log P(I|O), and a tile's separate maxima
+#: of U and S overstate its best voxel by 1–2.4 nats: the proof fails at 88 % and 99 % of their
+#: touches on Scenario II, and the generic kernel is faster (docs/performance.md).
+CELLS = {
+    "nearest-face": Cell(U=_face_u),
+    "nearest-all": Cell(U=_all_u, window=False),
+    "nearest-decay": Cell(U=_decay_u),
+    "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False),
+}
+
+
+def cell_of(name: str) -> Cell | None:
+    """The cell-wise form of reading `name` (`CELLS`), or None (the generic kernel runs it)."""
+    return CELLS.get(name)
 
 
 BUILTIN = {

@@ -229,7 +229,7 @@ CHUNK = {"fast": 256, "generic": 4096}
 
 def default_chunk(config: ExploreConfig, kernel: str = "fast") -> int:
     """Trials per compiled batch when none is given: `CHUNK` of the kernel the run lands on."""
-    return CHUNK["generic" if kernel == "generic" or not config.fast else "fast"]
+    return CHUNK["generic" if kernel == "generic" or not config.windowed else "fast"]
 
 
 def check_finite_maps(res, config: ExploreConfig, trial_ids) -> None:

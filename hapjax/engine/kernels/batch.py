@@ -22,7 +22,8 @@ from hapjax.model.scenarios import Scenario
 #: "fast" (the engine): `window.trials_window`, windowed argmax with proof; "incremental":
 #: `incremental.trial`, a full-grid argmax, vmapped; "generic": `generic.trial_generic`, any
 #: reading and policy; "dense": the reference (`dense.trial_dense`). All give the same trials
-#: touch for touch. The window and incremental kernels implement π_tar with `nearest` or `prior`
+#: touch for touch. The window kernel implements π_tar with `nearest`, `prior` and the cell-wise
+#: readings (`ExploreConfig.windowed`), the incremental kernel `nearest` and `prior`
 #: (`ExploreConfig.fast`); other configurations run on the generic kernel.
 KERNEL_NAMES = ("fast", "incremental", "generic", "dense")
 _VMAPPED = {"incremental": trial, "dense": trial_dense}
@@ -47,10 +48,11 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
     """
     if kernel not in KERNEL_NAMES:
         raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
-    if kernel in ("fast", "incremental") and not config.fast:
+    if (kernel == "fast" and not config.windowed) or (kernel == "incremental" and not config.fast):
         kernel = "generic"           # any reading or policy: the same trials the dense kernel gives
     if kernel == "fast" and not window_fits(scenario.shape, config.horizon):
-        kernel = "incremental"       # the ownership key would overflow int32: same trials, slower
+        # the ownership key would overflow int32: same trials, slower
+        kernel = "incremental" if config.fast else "generic"
     if kernel in ("fast", "generic"):
         fn = (partial(trials_window, table, scenario, config=config, trace=trace) if kernel == "fast" else
               partial(trials_generic, table, scenario, config=config, trace=trace, slots=slots))

@@ -72,7 +72,7 @@ def box_sq_distance(lo, hi, xyz):
     return jnp.sum(gap * gap, axis=-1)
 
 
-def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
+def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first, Ov_lo=None):
     """The `nearest` fill's bounds on max and min Ω over boxes of voxels (tlo, thi: (n, 3)), after
     voxel xyz (first visited at touch tv, Ω now Ov) claimed its cells; tmax, tmin, tkey: (n,) or
     a tile grid.
@@ -81,10 +81,14 @@ def widen_tile_bounds(tmax, tmin, tkey, tlo, thi, xyz, tv, H, Ov, first):
     every key in a box is at most `tkey`, the box's max key when the bounds were last exact
     (keys only fall). So a box whose nearest cell's key exceeds tkey is untouched, and the others
     widen by Ov. `first`: the trial's first touch, which claims every cell (exact bounds).
+    Where the claimed cells' Ω varies (`readings.Cell.omega`), Ov and Ov_lo are (n,): the
+    highest and lowest Ω a claimed cell of each box can take (`cells.hull`).
     """
     maybe = (box_sq_distance(tlo, thi, xyz) * H + tv <= tkey.reshape(-1)).reshape(tmax.shape)
-    tmax = jnp.where(first, Ov, jnp.where(maybe, jnp.maximum(tmax, Ov), tmax))
-    tmin = jnp.where(first, Ov, jnp.where(maybe, jnp.minimum(tmin, Ov), tmin))
+    hi = jnp.reshape(Ov, tmax.shape) if jnp.ndim(Ov) else Ov
+    lo = hi if Ov_lo is None else (jnp.reshape(Ov_lo, tmax.shape) if jnp.ndim(Ov_lo) else Ov_lo)
+    tmax = jnp.where(first, hi, jnp.where(maybe, jnp.maximum(tmax, hi), tmax))
+    tmin = jnp.where(first, lo, jnp.where(maybe, jnp.minimum(tmin, lo), tmin))
     return tmax, tmin
 
 

@@ -16,6 +16,7 @@ from hapjax.engine.kernels.bounds import _tile_shape, tile_axes, tile_boxes
 from hapjax.engine.kernels.common import max_sq_distance
 from hapjax.errors import HapjaxError
 from hapjax.model.config import ExploreConfig
+from hapjax.model.readings import cell_of
 
 #: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
 #: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
@@ -71,7 +72,8 @@ class WindowLayout:
 
     shape: tuple
     horizon: int
-    nearest: bool         # the `nearest` reading (else `prior`)
+    nearest: bool         # Ω of an unvisited voxel is its nearest visited voxel's (every reading but `prior`)
+    cell: object          # the reading's cell-wise form (`readings.Cell`), None for `nearest` and `prior`
     config: ExploreConfig
     B: int                # trials in the batch
     two_d: bool           # one voxel thick: z dropped from windows and tiles
@@ -116,7 +118,8 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         lsz = (L.Wb[0] - 2,) + L.Wb[1:] + ((1,) if two_d else ())
         return dataclasses.replace(L, ext=ext, lsz=lsz, lo=sum(L.st) - L.st[0])
 
-    nearest = config.reading == "nearest"
+    cell = cell_of(config.reading)
+    nearest = config.reading == "nearest" or cell is not None
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -129,7 +132,7 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
     tlo, thi, T = tile_boxes(shape)
     nlo, nhi, _ = tile_boxes(shape, halo=True)
     return WindowLayout(
-        shape=tuple(shape), horizon=config.horizon, nearest=nearest, config=config, B=B, two_d=two_d,
+        shape=tuple(shape), horizon=config.horizon, nearest=nearest, cell=cell, config=config, B=B, two_d=two_d,
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots)

@@ -41,6 +41,7 @@ from hapjax.engine.kernels.bounds import (
     widen_tile_bounds,
     with_neighbours,
 )
+from hapjax.engine.kernels.cells import at_v, hull, lazy_lu, log_beta_sup_on
 from hapjax.engine.kernels.common import (
     BLOCK,
     TrialResult,
@@ -149,6 +150,9 @@ class WindowState:
     done: jax.Array       # stopped (B,)
     target: jax.Array     # the next touch (B,)
     n_full: jax.Array     # touches that went past each window level (B, levels)
+    post_tv: jax.Array    # cell-wise readings: posterior by first-visit touch (B, H', N); else (B, 0, N)
+    U_tv: jax.Array       # ... its U (B, H') or (B, 0)
+    O_tv: jax.Array       # ... its Ω (B, H') or (B, 0)
 
 
 def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: int) -> WindowState:
@@ -156,8 +160,10 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
     B, H, V, Tq = lay.B, lay.horizon, lay.V, lay.Tq
     big = jnp.iinfo(jnp.int32).max
     in_grid = jnp.pad(jnp.ones(lay.shape, bool), [(w, w) for w in lay.pw]).reshape(-1)
+    Hp = -(-H // BLOCK) * BLOCK
+    Hc = Hp if lay.cell is not None else 0
     return WindowState(
-        loglik=jnp.zeros((B, -(-H // BLOCK) * BLOCK, N), jnp.float32),
+        loglik=jnp.zeros((B, Hp, N), jnp.float32),
         LU=jnp.where(in_grid[None, :], tables.LU_one[:, None], -jnp.inf).astype(jnp.float32),
         LU_t=jnp.broadcast_to(tables.LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
         nmax=jnp.full((B,) + Tq, 0.5, jnp.float32), nmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
@@ -170,6 +176,8 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
         gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
         target=jnp.broadcast_to(flat_index(scenario.start, lay.shape).astype(jnp.int32), (B,)),
         n_full=jnp.zeros((B, max(len(lay.slots), 1)), jnp.int32),
+        post_tv=jnp.full((B, Hc, N), 1.0 / N, jnp.float32), U_tv=jnp.ones((B, Hc), jnp.float32),
+        O_tv=jnp.full((B, Hc), 0.5, jnp.float32),
     )
 
 
@@ -199,25 +207,47 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     Uv, Ov = tar.uncertainty(lp), tar.omega(lp, task[0], task[1])
     loglik = s.loglik.at[tv].set(row)
     xyz = unflatten(v, shape)
-    LUp = s.LU.at[flat_index(xyz + pwa, lay.Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
-    own, nmin = s.own, s.nmin
+    cell = lay.cell
+    own, nmin, LUp = s.own, s.nmin, s.LU
+    if cell is None:
+        LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
+    else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
+        pv = jnp.exp(lp)
+        s = dataclasses.replace(s, post_tv=s.post_tv.at[tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
+                                O_tv=s.O_tv.at[tv].set(Ov))
     if lay.nearest:
         ax_c = [jnp.arange(q, dtype=jnp.int32) for q in shape]
         d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
-        new = (d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, lay.YZ)) * H + tv
+        d2 = d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, lay.YZ)
+        new = d2 * H + tv
         own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
-        fill = jnp.where(own == new, Ov, s.fill)      # claimed: nearer, or v's own cell
-        nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
+        if cell is None or cell.omega is None:
+            fill = jnp.where(own == new, Ov, s.fill)  # claimed: nearer, or v's own cell
+            nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
+        else:                                         # Ω varies over the cell: by d²
+            om = cell.omega(at_v(pv, Ov, Uv, d2.reshape(-1).astype(jnp.float32)), p, task)
+            fill = jnp.where(own == new, om.reshape(d2.shape), s.fill)
+            d0 = box_sq_distance(*lay.halos, xyz).astype(jnp.float32)
+            lo, hi = hull(lambda c: cell.omega(c, p, task), d0, pv, Ov, Uv)
+            nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, hi, j == 0, lo)
         S_hat = nmax - nmin
     else:
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
         S_hat = nmax
-    tsh = jnp.asarray(lay.tsh)
-    ti = xyz // tsh                                   # v's tile
-    blk = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), ti * tsh + pwa, lay.tsh)
-    t_axes = [i for i in range(3) if lay.T[i] > 1]
-    LU_t = s.LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
+    if cell is None:
+        tsh = jnp.asarray(lay.tsh)
+        ti = xyz // tsh                               # v's tile
+        blk = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), ti * tsh + pwa, lay.tsh)
+        t_axes = [i for i in range(3) if lay.T[i] > 1]
+        LU_t = s.LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
+    else:   # every tile v's cell may reach: raised to the sup of log P(U|O) over the cell's U there
+        d0 = box_sq_distance(*lay.tiles, xyz)
+        maybe = d0 * H + tv <= s.nkey.reshape(-1)     # nkey: a tile's and its neighbours' max key
+        lo, hi = hull(lambda c: cell.U(c, p), d0.astype(jnp.float32), pv, Ov, Uv)
+        sup = log_beta_sup_on(lo, hi, p.beta_U_a, p.beta_U_b, nU)
+        old = s.LU_t.reshape(-1)
+        LU_t = jnp.where(j == 0, sup, jnp.where(maybe, jnp.maximum(old, sup), old)).reshape(s.LU_t.shape)
     s = dataclasses.replace(s, loglik=loglik, LU=LUp, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
                             nmax=nmax, nmin=nmin)
     return s, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
@@ -229,11 +259,12 @@ def tile_bound(tables: WindowTables, s: WindowState, S_hat):
     return s.LU_t.reshape(B, -1) + jnp.take_along_axis(tables.S_sup, sup_bin(S_hat), axis=1)
 
 
-def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, R_hat, fill):
+def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, R_hat, fill, cx=None):
     """Stage 4, one window level, K trials: each one's best window voxel and whether it is proved.
 
     Args (leading axis K): q P(S|O,T)'s (a, b, betaln); v ô; LIw log P(I|O) of the window's
-    outputs; LIs its suffix max by d²; LUp padded log P(U|O); R_hat the tile bounds; fill Ω.
+    outputs; LIs its suffix max by d²; LUp padded log P(U|O); R_hat the tile bounds; fill Ω;
+    cx, under a cell-wise reading, what `cell_lu` reads (log P(U|O) is evaluated in the window).
     """
     X, Y, Z = lay.shape
     V, two_d, sd = lay.V, lay.two_d, len(L.Wb)
@@ -246,10 +277,22 @@ def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, 
         gi = gi[..., None] * Z + cl[2][:, None, None, :]
     # v ≥ 0 always, but XLA cannot know it: the materialising conditional stays
     F = _materialize(jnp.take_along_axis(fill.reshape(K, V), gi.reshape(K, -1), axis=1), v[0] >= 0)
-    # log P(U|O) of the block's interior rows (every column: the flat positions line up)
-    start = [xyz[:, i] + (1 if i == 0 else 0) + L.ext[i] for i in range(3)]
-    LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(lay.Psh), s0, L.lsz))(LUp, *start)
-    LUw = LUb.reshape(K, -1)[:, L.lo: L.lo + L.n_out]
+    if cx is None:
+        # log P(U|O) of the block's interior rows (every column: the flat positions line up)
+        start = [xyz[:, i] + (1 if i == 0 else 0) + L.ext[i] for i in range(3)]
+        LUb = jax.vmap(lambda m, *s0: jax.lax.dynamic_slice(m.reshape(lay.Psh), s0, L.lsz))(LUp, *start)
+        LUw = LUb.reshape(K, -1)[:, L.lo: L.lo + L.n_out]
+    else:   # evaluated at the outputs' voxels from their owners; −∞ off the grid
+        o0 = sum(L.st)
+        inside = [(xyz[:, i, None] + jnp.arange(L.Wb[i]) - L.rr[i] - 1 >= 0)
+                  & (xyz[:, i, None] + jnp.arange(L.Wb[i]) - L.rr[i] - 1 < lay.shape[i]) for i in range(sd)]
+        ok = inside[0][:, :, None] & inside[1][:, None, :]
+        if not two_d:
+            ok = ok[..., None] & inside[2][:, None, None, :]
+        ok = ok.reshape(K, -1)[:, o0: o0 + L.n_out]
+        gout = gi.reshape(K, -1)[:, o0: o0 + L.n_out]
+        # in buffers of its own: the gathers fused into the score's loop ran as scalar code
+        LUw = _materialize(jnp.where(ok, cell_lu(lay, cx, gout), -jnp.inf), v[0] >= 0)
     score = LIw + LUw + log_S(tar.saliency_of_flat(F, L.st), q, S_b1)
     best = jnp.max(score, axis=1, keepdims=True)
     tied = score == best
@@ -268,14 +311,30 @@ def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, 
     return nxt, proved
 
 
-def search_full(lay: WindowLayout, j, q, key, v, LId2, LUp, fill):
+def cell_lu(lay: WindowLayout, cx, voxels):
+    """log P(U|O) under a cell-wise reading at flat voxels (K, n), K trials: from each voxel's
+    ownership key and its owner's rows (`cells.lazy_lu`); cx = (params, betaln of P(U|O), own,
+    post_tv, U_tv, O_tv), each with the leading axis K."""
+    p, nU, own, post_tv, U_tv, O_tv = cx
+    K = voxels.shape[0]
+    keys = jnp.take_along_axis(own.reshape(K, lay.V), voxels, axis=1)
+    fn = partial(lazy_lu, lay.cell, H=lay.horizon)
+    return jax.vmap(lambda p, nU, k, pt, ut, ot: fn(p, nU, k, post_tv=pt, U_tv=ut, O_tv=ot))(
+        p, nU, keys, post_tv, U_tv, O_tv)
+
+
+def search_full(lay: WindowLayout, j, q, key, v, LId2, LUp, fill, cx=None):
     """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`)."""
     shape = lay.shape
     xyz = unflatten(v, shape)
     d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
     LI = LId2[lay.at[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]]
     S = tar.saliency(fill.reshape(shape)).reshape(-1)
-    LU = jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + s for w, s in zip(lay.pw, shape))).reshape(-1)
+    if cx is None:
+        LU = jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + s for w, s in zip(lay.pw, shape))).reshape(-1)
+    else:
+        one = jax.tree_util.tree_map(lambda a: a[None], cx)
+        LU = cell_lu(lay, one, jnp.arange(lay.V, dtype=jnp.int32)[None])[0]
     score = LI + LU + tar.log_beta(S, *q)
     return _select(score, lay.config, key, j), jnp.bool_(True)
 
@@ -303,34 +362,41 @@ def refine(fn, args, nxt, bad, K):
     return nxt, still
 
 
-def select(lay: WindowLayout, tables: WindowTables, keys, j, s: WindowState, S_hat):
+def cell_args(lay: WindowLayout, params, tables: WindowTables, s: WindowState):
+    """What `cell_lu` reads, batched (None unless the reading is cell-wise)."""
+    if lay.cell is None:
+        return None
+    return (params, tables.nU, s.own, s.post_tv, s.U_tv, s.O_tv)
+
+
+def select(lay: WindowLayout, tables: WindowTables, params, keys, j, s: WindowState, S_hat):
     """Stages 3–4: the next target of every trial, proved; returns (targets (B,), passed (B, levels))."""
     v = s.target
     with jax.named_scope("tile_bound"):
         R_hat = tile_bound(tables, s, S_hat)
-    qS = tables.qS
+    qS, cx = tables.qS, cell_args(lay, params, tables, s)
     with jax.named_scope("search_window"):
         nxt, proved = search_window(lay, lay.levels[0], tables.S_b1, qS, v, tables.LI_wins[0],
-                                    tables.LI_sup, s.LU, R_hat, s.fill)
+                                    tables.LI_sup, s.LU, R_hat, s.fill, cx)
     bad = ~proved & ~s.done             # a stopped trial's next target is never touched
     passed = []
     with jax.named_scope("refine"):
-        nxt, bad, passed = _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad)
+        nxt, bad, passed = _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad, cx)
     return nxt, (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
 
 
-def _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad):
+def _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad, cx):
     """The wider window levels and the full grid, for the trials not proved yet."""
     qS, v, passed = tables.qS, s.target, []
     for i in range(1, len(lay.levels)):
         passed.append(bad)
         nxt, bad = refine(partial(search_window, lay, lay.levels[i], tables.S_b1),
-                          (qS, v, tables.LI_wins[i], tables.LI_sup, s.LU, R_hat, s.fill), nxt, bad,
+                          (qS, v, tables.LI_wins[i], tables.LI_sup, s.LU, R_hat, s.fill, cx), nxt, bad,
                           lay.slots[i - 1])
     if not lay.wide_enough:
         passed.append(bad)
         full = jax.vmap(partial(search_full, lay, j))
-        nxt, bad = refine(full, (qS, keys, v, tables.LI_d2, s.LU, s.fill), nxt, bad, lay.slots[-1])
+        nxt, bad = refine(full, (qS, keys, v, tables.LI_d2, s.LU, s.fill, cx), nxt, bad, lay.slots[-1])
     return nxt, bad, passed
 
 
@@ -345,19 +411,20 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys,
     with jax.named_scope("update"):
         s, S_hat = jax.vmap(partial(update, lay, scenario.task), in_axes=(0, 0, 0, None, 0, 0))(
             params, tables.nU, v, j, ll, s)
-    nxt, passed = select(lay, tables, keys, j, s, S_hat)
+    nxt, passed = select(lay, tables, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
 
 
-def block_start(lay: WindowLayout, s: WindowState) -> WindowState:
+def block_start(lay: WindowLayout, params, tables: WindowTables, s: WindowState) -> WindowState:
     """Before each scan block: the tile bounds made exact (under `nearest` the max and min of Ω
-    and the max ownership key over each tile and its neighbours; under `prior` the tile max of S)."""
+    and the max ownership key over each tile and its neighbours, and under a cell-wise reading the
+    tile max of log P(U|O); under `prior` the tile max of S)."""
     with jax.named_scope("block_start"):
-        return _exact_bounds(lay, s)
+        return _exact_bounds(lay, params, tables, s)
 
 
-def _exact_bounds(lay: WindowLayout, s: WindowState) -> WindowState:
+def _exact_bounds(lay: WindowLayout, params, tables: WindowTables, s: WindowState) -> WindowState:
     shape = lay.shape
     if not lay.nearest:
         S = jax.vmap(lambda f: tiles_of(tar.saliency(f.reshape(shape)), jnp.max, shape))(s.fill)
@@ -366,7 +433,13 @@ def _exact_bounds(lay: WindowLayout, s: WindowState) -> WindowState:
                                 with_neighbours(tiles_of(f, jnp.min, shape), jnp.minimum),
                                 with_neighbours(tiles_of(o, jnp.max, shape), jnp.maximum)))
     nmax, nmin, nkey = tm(s.fill, s.own)
-    return dataclasses.replace(s, nmax=nmax, nmin=nmin, nkey=nkey)
+    s = dataclasses.replace(s, nmax=nmax, nmin=nmin, nkey=nkey)
+    if lay.cell is not None:   # before the first touch no voxel has an owner: U = 1 everywhere
+        B = s.own.shape[0]
+        LU = cell_lu(lay, cell_args(lay, params, tables, s), jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (B, lay.V)))
+        LU = jnp.where(s.own.reshape(B, -1) == jnp.iinfo(jnp.int32).max, tables.LU_one[:, None], LU)
+        s = dataclasses.replace(s, LU_t=jax.vmap(lambda m: tiles_of(m, jnp.max, shape))(LU).astype(s.LU_t.dtype))
+    return s
 
 
 # ============================================================================ the kernel
@@ -398,7 +471,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
         return jax.vmap(lambda j: jax.vmap(lambda k: touch_normals(k, j))(keys))(js)
 
     (l, gamma, n_cov, ys), s = _run_steps(body, init, config.horizon, trace, return_state=True,
-                                          block_inputs=block_normals, block_start=partial(block_start, lay))
+                                          block_inputs=block_normals, block_start=partial(block_start, lay, params, tables))
     if trace:  # (horizon, B, …) → (B, horizon, …)
         ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
     res = _finish(scenario, l, gamma, n_cov, ys, params, trace)

@@ -1,0 +1,116 @@
+"""Cell-wise readings (`readings.CELLS`) and the window kernel's pieces for them
+(`engine.kernels.cells`): each cell form is its reading voxel for voxel, its maps are monotone
+in d² so that a tile's hull holds them, the sup of log P(U|O) over an interval bounds the
+density there, and under tiny windows and on a 3-D grid the window kernel's trials stay the
+dense reference's."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import reference as R
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_window import _run_jit, _same
+
+from hapjax.engine import kernels as ex
+from hapjax.engine.kernels import cells
+from hapjax.model import readings as rd
+from hapjax.model.config import ExploreConfig
+from hapjax.model.materials import default_table
+from hapjax.model.params import ExploreParams
+from hapjax.model.scenarios import make_scenario
+
+PARAMS = ExploreParams(u_sigma=1.7).as_arrays()
+
+
+@pytest.mark.parametrize("shape", [(6, 5, 1), (5, 4, 3)])
+@pytest.mark.parametrize("name", sorted(rd.CELLS))
+def test_cells_are_their_readings(name, shape):
+    """Ω and U of the cell form, fed each voxel's nearest visited voxel and d², are the reading's
+    maps bit for bit (visited voxels included: d² = 0)."""
+    cell = rd.CELLS[name]
+    for seed in range(3):
+        x = rd.example_inputs(shape, seed=seed, n_visits=4)
+        c = rd.CellInputs(post=x.post_nearest, omega=x.omega[x.nearest], U=x.U[x.nearest], d2=x.d2_nearest)
+        maps = rd.as_maps(rd.get_reading(name)(x, PARAMS))
+        np.testing.assert_array_equal(np.asarray(cell.U(c, PARAMS)), np.asarray(maps.U))
+        om = x.omega[x.nearest] if cell.omega is None else cell.omega(c, PARAMS, x.task)
+        np.testing.assert_array_equal(np.asarray(om), np.asarray(maps.omega))
+
+
+@jax.jit
+def _cell_profiles(post, Ov, Uv, sigma):
+    """Every built-in cell map of one owner at d² = 0 … 400, and each one's hull from every d₀."""
+    p = ExploreParams(u_sigma=sigma).as_arrays()
+    d2 = jnp.arange(401, dtype=jnp.float32)
+    task = jnp.asarray([7, 9], jnp.int32)
+    out = {}
+    for name, cell in rd.CELLS.items():
+        fns = {"U": lambda c, cell=cell: cell.U(c, p)}
+        if cell.omega is not None:
+            fns["omega"] = lambda c, cell=cell: cell.omega(c, p, task)
+        for what, fn in fns.items():
+            out[name, what] = (fn(cells.at_v(post, Ov, Uv, d2)), cells.hull(fn, d2, post, Ov, Uv))
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10**6), spread=st.floats(0.1, 12.0), sigma=st.floats(0.2, 6.0))
+def test_a_cells_maps_lie_in_its_hull(seed, spread, sigma):
+    """`readings.Cell`'s promise, which the tile bounds rest on: every value at d² ≥ d₀ lies in
+    the hull of the values at d₀ and at ∞ (posteriors from flat to near-certain)."""
+    rng = np.random.default_rng(seed)
+    raw = rng.normal(size=10) * spread
+    lp = raw - np.logaddexp.reduce(raw)
+    post = jnp.asarray(np.exp(lp), jnp.float32)
+    Ov, Uv = float(R.omega(np.exp(lp), 7, 9)), float(R.uncertainty(np.exp(lp)))
+    for (name, what), (vals, (lo, hi)) in _cell_profiles(post, jnp.float32(Ov), jnp.float32(Uv), sigma).items():
+        # scored as clipped to [0, 1] (`target.log_beta`): an entropy can round to 1 + 1 ulp
+        vals, lo, hi = np.clip(np.asarray(vals), 0.0, 1.0), np.asarray(lo), np.asarray(hi)
+        # suffix extremes: the range of the map over d² ≥ d₀
+        smin = np.minimum.accumulate(vals[::-1])[::-1]
+        smax = np.maximum.accumulate(vals[::-1])[::-1]
+        assert np.all(lo <= smin) and np.all(hi >= smax), (name, what)
+
+
+@settings(max_examples=40, deadline=None)
+@given(a=st.floats(0.3, 8.0), b=st.floats(0.3, 8.0), lo=st.floats(0.0, 1.0), w=st.floats(0.0, 1.0))
+def test_log_beta_sup_on_bounds_the_density_on_an_interval(a, b, lo, w):
+    """log_beta_sup_on(lo, hi) ≥ the clipped log density anywhere in [lo, hi] (SciPy, fine grid),
+    and is one of its values there (an end or x*)."""
+    lo = float(np.float32(lo))
+    hi = float(np.float32(lo + w * (1.0 - lo)))     # the interval as float32 holds it
+    nrm = float(jax.scipy.special.betaln(a, b))
+    sup = float(cells.log_beta_sup_on(jnp.float32(lo), jnp.float32(hi), jnp.float32(a), jnp.float32(b), jnp.float32(nrm)))
+    xs = np.concatenate([np.linspace(lo, hi, 20001), [lo, hi]])
+    ref = float(np.max(R.log_beta(xs, a, b)))
+    assert sup >= ref - 1e-4 * max(1.0, abs(ref))
+    xstar = np.clip((a - 1) / (a + b - 2) if a + b != 2 else 0.0, lo, hi)
+    assert sup <= float(np.max(R.log_beta(np.array([lo, hi, xstar]), a, b))) + 1e-4 * max(1.0, abs(ref))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(rd.CELLS))
+def test_tiny_windows_on_a_3d_grid(name):
+    """A 9×11×5 grid under windows of half-width 1 and 2: most touches go on to the wider window
+    and the full grid, where U is evaluated over the whole grid; per-trial parameters off the
+    defaults (b_U ≥ 1: test_readings' OFF_DEFAULTS says why). The trials are the dense reference's."""
+    table = default_table()
+    x, y, z = np.meshgrid(np.arange(9), np.arange(11), np.arange(5), indexing="ij")
+    sc = make_scenario(np.where(x + 0.5 * y + 0.8 * z < 8.5, 7, 9), (4, 1, 2), (7, 9), name="c3d")
+    n, H = 8, 30
+    cfg = ExploreConfig(reading=name, horizon=H)
+    keys = ex.trial_keys(13, np.arange(n))
+    f32 = partial(jnp.asarray, dtype=jnp.float32)
+    params = ex.broadcast_params(ExploreParams(max_touches=H), n)
+    params = params.replace(beta_U_a=f32(np.linspace(0.6, 6.0, n)), beta_U_b=f32(np.linspace(1.0, 3.0, n)),
+                                 u_sigma=f32(np.linspace(0.4, 4.0, n)))
+    w = _run_jit(table, sc, params, keys, cfg, "fast", (1, 2))
+    _same(w, _run_jit(table, sc, params, keys, cfg, "dense", None), f"3-D/{name}")
+    passed = np.asarray(w.n_full).sum(axis=0)
+    assert passed[0] > 0 and passed[1] > 0, passed          # both wider levels are exercised
