@@ -4,7 +4,8 @@ each voxel's ownership key, and the bounds of a touched voxel's Voronoi cell ove
 Under a cell-wise reading Ω and U of a voxel depend only on its owner (the nearest visited voxel,
 earliest on ties) and its squared distance d² to it. The window kernel keeps, per trial, the
 ownership key d²·H + t of every voxel (t the owner's first-visit touch) and, by first-visit
-touch, each visited voxel's posterior, Ω and U: from these `lazy_u` evaluates log P(U|O) at any
+touch, each visited voxel's posterior, Ω and U: from these (`owned`) the kernel's `cell_lu`
+evaluates log P(U|O) at any
 voxels — the window's, the tiles' at a block start — and nothing else is kept per voxel. A touch
 changes the maps only in the toucher's cell, at distances ≥ the box distance d₀ of each tile;
 a cell's values are monotone in d², so they lie between its values at d₀ and at d² = ∞
@@ -35,18 +36,14 @@ def log_beta_sup_on(lo, hi, a, b, log_norm):
 
 
 def owned(own, H, post_tv, U_tv, O_tv):
-    """CellInputs of voxels with ownership keys `own` (n,): their owners' posterior (N, n), Ω and
-    U (n,), gathered by first-visit touch, and d² (n,) float32. A key above every owner's (no
-    owner yet, before the first touch) reads touch 0's rows; the caller masks it."""
-    t = jnp.clip(own % H, 0, post_tv.shape[0] - 1)
-    d2 = (own // H).astype(jnp.float32)
-    return CellInputs(post=jnp.take(post_tv, t, axis=0).T, omega=jnp.take(O_tv, t), U=jnp.take(U_tv, t), d2=d2)
-
-
-def lazy_lu(cell, p, nU, own, H, post_tv, U_tv, O_tv):
-    """log P(U|O) of voxels with ownership keys `own` (n,), one trial (`owned`)."""
-    U = cell.U(owned(own, H, post_tv, U_tv, O_tv), p)
-    return tar.log_beta(U, p.beta_U_a, p.beta_U_b, nU)
+    """CellInputs of voxels with ownership keys `own` (K, n), K trials: their owners' posterior
+    (K, N, n), Ω and U (K, n), gathered by first-visit touch from post_tv (K, H', N), U_tv and
+    O_tv (K, H'), and d² (K, n) float32. A key above every owner's (no owner yet, before the
+    first touch) reads touch 0's rows; the caller masks it."""
+    t = jnp.clip(own % H, 0, post_tv.shape[1] - 1)
+    post = jnp.take_along_axis(post_tv, t[:, :, None], axis=1)
+    return CellInputs(post=jnp.swapaxes(post, 1, 2), omega=jnp.take_along_axis(O_tv, t, axis=1),
+                      U=jnp.take_along_axis(U_tv, t, axis=1), d2=(own // H).astype(jnp.float32))
 
 
 def at_v(pv, Ov, Uv, d2):

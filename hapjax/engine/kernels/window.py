@@ -41,7 +41,7 @@ from hapjax.engine.kernels.bounds import (
     widen_tile_bounds,
     with_neighbours,
 )
-from hapjax.engine.kernels.cells import at_v, hull, lazy_lu, log_beta_sup_on
+from hapjax.engine.kernels.cells import at_v, hull, log_beta_sup_on, owned
 from hapjax.engine.kernels.common import (
     BLOCK,
     TrialResult,
@@ -313,14 +313,16 @@ def search_window(lay: WindowLayout, L: WindowLevel, S_b1, q, v, LIw, LIs, LUp, 
 
 def cell_lu(lay: WindowLayout, cx, voxels):
     """log P(U|O) under a cell-wise reading at flat voxels (K, n), K trials: from each voxel's
-    ownership key and its owner's rows (`cells.lazy_lu`); cx = (params, betaln of P(U|O), own,
+    ownership key and its owner's rows (`cells.owned`); cx = (params, betaln of P(U|O), own,
     post_tv, U_tv, O_tv), each with the leading axis K."""
     p, nU, own, post_tv, U_tv, O_tv = cx
     K = voxels.shape[0]
     keys = jnp.take_along_axis(own.reshape(K, lay.V), voxels, axis=1)
-    fn = partial(lazy_lu, lay.cell, H=lay.horizon)
-    return jax.vmap(lambda p, nU, k, pt, ut, ot: fn(p, nU, k, post_tv=pt, U_tv=ut, O_tv=ot))(
-        p, nU, keys, post_tv, U_tv, O_tv)
+    # the owners' rows gathered at batch level, in buffers of their own (`_materialize`): fused
+    # into the entropy's loop they ran as scalar code
+    c = _materialize(owned(keys, lay.horizon, post_tv, U_tv, O_tv), voxels[0, 0] >= 0)
+    U = jax.vmap(lay.cell.U)(c, p)
+    return tar.log_beta(U, p.beta_U_a[:, None], p.beta_U_b[:, None], nU[:, None])
 
 
 def search_full(lay: WindowLayout, j, q, key, v, LId2, LUp, fill, cx=None):
