@@ -368,3 +368,38 @@ def test_the_second_seed_file_is_the_fit_on_another_seed():
     assert {k: v for k, v in second.items() if k not in ("seed", "out", "name", "studies")} == \
         {k: v for k, v in first.items() if k not in ("seed", "out", "name", "studies")}
     assert second["studies"] and all(second["studies"][n] == first["studies"][n] for n in second["studies"])
+
+
+def test_z2_noise_is_the_spread_of_sum_z2_over_fresh_trials(tmp_path):
+    """`report_fit.z2_noise` (delta method from one validation's spread) against the standard
+    deviation of Σ z² over many simulated validations of the same normal model, at the
+    validation's trials and at a fit's smaller trial count."""
+    import numpy as np
+
+    from hapjax.io.report_fit import z2_noise
+
+    rng = np.random.default_rng(0)
+    truth = {("I", "l"): (33.0, 4.0, 1.4), ("I", "gamma_per_l"): (0.30, 0.25, 0.032),
+             ("II", "l"): (52.0, 8.0, 1.6), ("II", "gamma_per_l"): (0.50, 0.12, 0.016)}
+
+    def sum_z2(n, rows=None):
+        out = 0.0
+        for (sc, q), (mu, sd, se) in truth.items():
+            x = rng.normal(mu, sd, n)
+            paper = {"l": 31.2, "gamma_per_l": 0.2}[q] if sc == "I" else {"l": 50.2, "gamma_per_l": 0.6}[q]
+            z = (x.mean() - paper) / se
+            out += z * z
+            if rows is not None:
+                rows.append([sc, q, x.mean(), x.std(ddof=1), n, paper, se, z])
+        return out
+
+    rows = []
+    sum_z2(1000, rows)
+    path = tmp_path / "validation.csv"
+    with open(path, "w") as f:
+        f.write("scenario,quantity,mean,std,trials,paper_mean,paper_se,z\n")
+        for r in rows:
+            f.write(",".join(str(v) for v in r) + "\n")
+    for n in (1000, 64):
+        sims = [sum_z2(n) for _ in range(3000)]
+        assert z2_noise(path, None if n == 1000 else n) == pytest.approx(np.std(sims), rel=0.15), n

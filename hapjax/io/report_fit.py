@@ -75,9 +75,24 @@ def _validated_z2(path: Path) -> float:
     return sum(float(r["z"]) ** 2 for r in _rows(path) if r["quantity"] in ("l", "gamma_per_l"))
 
 
-def _second_seeds(folder: Path, name: str) -> list[tuple[str, float, float | None]]:
-    """(folder, best fit objective, validated Σ z²) of the same reading's fit in every sibling
-    study folder `table2_fit_*` (another seed of the same fit)."""
+def z2_noise(path: Path, trials: int | None = None) -> float:
+    """The sampling noise (one standard deviation) of a validation's Σ z², by the delta method:
+    each z = (mean − paper) / se_paper carries s = (std / √n) / se_paper, so Var z² ≈ 4 z² s² +
+    2 s⁴. `trials`: the noise Σ z² would carry with that many trials (the fit's own objective,
+    at its trials per member) instead of the validation's."""
+    var = 0.0
+    for r in _rows(path):
+        if r["quantity"] in ("l", "gamma_per_l"):
+            n = int(r["trials"]) if trials is None else int(trials)
+            s = float(r["std"]) / n ** 0.5 / float(r["paper_se"])
+            z = float(r["z"])
+            var += 4 * z * z * s * s + 2 * s ** 4
+    return var ** 0.5
+
+
+def _second_seeds(folder: Path, name: str) -> list[tuple[str, float, float | None, float | None]]:
+    """(folder, best fit objective, validated Σ z², its noise) of the same reading's fit in every
+    sibling study folder `table2_fit_*` (another seed of the same fit)."""
     from hapjax.studies.fit import best_of, read_history
 
     out = []
@@ -85,9 +100,27 @@ def _second_seeds(folder: Path, name: str) -> list[tuple[str, float, float | Non
         p = other / name
         if (p / "history.csv").exists():
             obj = float(best_of(read_history(p / "history.csv"))["objective"])
-            val = _validated_z2(p / "validation.csv") if (p / "validation.csv").exists() else None
-            out.append((other.name, obj, val))
+            v = p / "validation.csv"
+            out.append((other.name, obj, *((_validated_z2(v), z2_noise(v)) if v.exists() else (None, None))))
     return out
+
+
+def _seed_words(other: tuple, total: float, total_sd: float, obj_sd: float | None) -> str:
+    """A sentence on another seed's fit of the same reading (`_second_seeds`): its numbers, and
+    how far its validated Σ z² lies from this one's, in the two validations' combined noise and
+    in the fit objective's own (`obj_sd`, at the fit's trials per member)."""
+    oname, obj, v, sd = other
+    seed = oname.rpartition("_")[2].removeprefix("seed")
+    out = f" Seed {seed} ({oname}): best objective {obj:.1f}"
+    if v is None:
+        return out + "."
+    both = (sd * sd + total_sd * total_sd) ** 0.5
+    k = abs(v - total) / both if both > 0 else float("inf")
+    out += (f", validated Σ z² {v:.1f} ± {sd:.1f}: {abs(v - total):.1f} from this seed's, {k:.1f} × the "
+            f"validations' combined noise")
+    if obj_sd:
+        out += f" and {abs(v - total) / (2 ** 0.5 * obj_sd):.1f} × the two fit objectives' (at their trials)"
+    return out + "."
 
 
 def fit_section(out_dir) -> list[str]:
@@ -138,19 +171,24 @@ def fit_section(out_dir) -> list[str]:
         summary.append((name, total, zs, edge, len(hist), best_of(hist)))
         cfg = yaml.safe_load((p / "config.yaml").read_text()) if (p / "config.yaml").exists() else {}
         edge_names = _at_edge(best, cfg or {})
-        seeds = "".join(f" Seed {oname.rpartition('_')[2].removeprefix('seed')} ({oname}): best objective "
-                        f"{obj:.1f}" + (f", validated Σ z² {v:.1f}" if v is not None else "") + "."
-                        for oname, obj, v in _second_seeds(folder, name))
+        total_sd = z2_noise(p / "validation.csv")
+        fit_trials = (cfg or {}).get("trials")
+        obj_sd = z2_noise(p / "validation.csv", fit_trials) if fit_trials else None
+        seeds = "".join(_seed_words(o, total, total_sd, obj_sd) for o in _second_seeds(folder, name))
         configs.append(f"- `{name}` ({len(hist)} configurations evaluated, best objective "
-                       f"{float(best_of(hist)['objective']):.1f} on the fit's own trials, validated Σ z² "
-                       f"{total:.1f}): {_changed(best)}; "
+                       f"{float(best_of(hist)['objective']):.1f}"
+                       + (f" ± {obj_sd:.1f} at its {fit_trials} trials a member" if obj_sd else "")
+                       + f" on the fit's own trials, validated Σ z² "
+                       f"{total:.1f} ± {total_sd:.1f}): {_changed(best)}; "
                        + (f"at the box's edge: {', '.join(edge_names)}; " if edge_names else "")
                        + f"[best.yaml]({FIT_DIR.as_posix()}/{name}/best.yaml), "
                        f"[validation.csv]({FIT_DIR.as_posix()}/{name}/validation.csv)." + seeds)
     if not summary:
         return L[:1] + ["The fit folder holds no finished validation.\n"]
     L.append("\nEach cell: the validated mean (its z in brackets). The best configuration of each reading, "
-             "the numbers that moved from the paper's (default in brackets):\n")
+             "the numbers that moved from the paper's (default in brackets); each ± is one standard "
+             "deviation of sampling noise (delta method from the validation's spread, at its trials or "
+             "at the fit's):\n")
     L += configs
     L.append("")
     ok = [s for s in summary if all(abs(z) <= Z_OK for z in s[2].values())]
