@@ -37,12 +37,13 @@ def log_beta_sup_on(lo, hi, a, b, log_norm):
 
 def owned(own, H, post_tv, U_tv, O_tv):
     """CellInputs of voxels with ownership keys `own` (K, n), K trials: their owners' posterior
-    (K, N, n), Ω and U (K, n), gathered by first-visit touch from post_tv (K, H', N), U_tv and
-    O_tv (K, H'), and d² (K, n) float32. A key above every owner's (no owner yet, before the
-    first touch) reads touch 0's rows; the caller masks it."""
-    t = jnp.clip(own % H, 0, post_tv.shape[1] - 1)
-    post = jnp.take_along_axis(post_tv, t[:, :, None], axis=1)
-    return CellInputs(post=jnp.swapaxes(post, 1, 2), omega=jnp.take_along_axis(O_tv, t, axis=1),
+    (K, N, n), Ω and U (K, n), gathered by first-visit touch from post_tv (K, N, H'), material
+    first (gathered along the minor axis: a (H', N) table gathered and transposed ran as scalar
+    code), U_tv and O_tv (K, H'), and d² (K, n) float32. A key above every owner's (no owner
+    yet, before the first touch) reads touch 0's rows; the caller masks it."""
+    t = jnp.clip(own % H, 0, post_tv.shape[2] - 1)
+    post = jnp.take_along_axis(post_tv, t[:, None, :], axis=2)
+    return CellInputs(post=post, omega=jnp.take_along_axis(O_tv, t, axis=1),
                       U=jnp.take_along_axis(U_tv, t, axis=1), d2=(own // H).astype(jnp.float32))
 
 

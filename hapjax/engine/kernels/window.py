@@ -86,6 +86,7 @@ class WindowTables:
     """What a trial computes once from its parameters (leading axis B)."""
 
     LI_d2: jax.Array      # log P(I|O) at the grid's squared distances (B, n_d2)
+    LI_all: jax.Array     # log P(I|O) at every integer d² up to the grid's largest (B, max d² + 1)
     LI_sup: jax.Array     # its suffix max: the sup at distances ≥ each (B, n_d2)
     LI_wins: tuple        # log P(I|O) of each window level's outputs, −∞ on junk (B, n_out)
     qS: tuple             # P(S|O,T)'s a, b and betaln(a, b), each (B,)
@@ -114,7 +115,9 @@ def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
     # the bound R̂ reads sup log P(S|O,T) on [0, Ŝ] from this table (`sup_bin`)
     S_sup = log_beta_sup(jnp.arange(S_BINS + 1, dtype=jnp.float32)[None, :] / S_BINS,
                          qS[0][:, None], qS[1][:, None], log_norm=qS[2][:, None])
-    return WindowTables(LI_d2=LI_d2, LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
+    # the full-grid search reads LI_all by d²: through the constant `at` table inside its loop
+    # XLA:CPU gathered by a chain of selects (747 µs a trial-touch on the paper's grid)
+    return WindowTables(LI_d2=LI_d2, LI_all=LI_d2[:, lay.at_np], LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
                         S_sup=S_sup, S_b1=S_b1)
 
 
@@ -150,7 +153,7 @@ class WindowState:
     done: jax.Array       # stopped (B,)
     target: jax.Array     # the next touch (B,)
     n_full: jax.Array     # touches that went past each window level (B, levels)
-    post_tv: jax.Array    # cell-wise readings: posterior by first-visit touch (B, H', N); else (B, 0, N)
+    post_tv: jax.Array    # cell-wise readings: posterior by first-visit touch, material first (B, N, H'); else (B, N, 0)
     U_tv: jax.Array       # ... its U (B, H') or (B, 0)
     O_tv: jax.Array       # ... its Ω (B, H') or (B, 0)
 
@@ -176,7 +179,7 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
         gamma=jnp.zeros((B,), jnp.float32), done=jnp.zeros((B,), bool),
         target=jnp.broadcast_to(flat_index(scenario.start, lay.shape).astype(jnp.int32), (B,)),
         n_full=jnp.zeros((B, max(len(lay.slots), 1)), jnp.int32),
-        post_tv=jnp.full((B, Hc, N), 1.0 / N, jnp.float32), U_tv=jnp.ones((B, Hc), jnp.float32),
+        post_tv=jnp.full((B, N, Hc), 1.0 / N, jnp.float32), U_tv=jnp.ones((B, Hc), jnp.float32),
         O_tv=jnp.full((B, Hc), 0.5, jnp.float32),
     )
 
@@ -213,7 +216,7 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
         pv = jnp.exp(lp)
-        s = dataclasses.replace(s, post_tv=s.post_tv.at[tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
+        s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
                                 O_tv=s.O_tv.at[tv].set(Ov))
     if lay.nearest:
         ax_c = [jnp.arange(q, dtype=jnp.int32) for q in shape]
@@ -321,22 +324,31 @@ def cell_lu(lay: WindowLayout, cx, voxels):
     # the owners' rows gathered at batch level, in buffers of their own (`_materialize`): fused
     # into the entropy's loop they ran as scalar code
     c = _materialize(owned(keys, lay.horizon, post_tv, U_tv, O_tv), voxels[0, 0] >= 0)
-    U = jax.vmap(lay.cell.U)(c, p)
+    # U too: log P(U|O) reads it in several places, and XLA recomputed the entropy at each
+    U = _materialize(jax.vmap(lay.cell.U)(c, p), voxels[0, 0] >= 0)
     return tar.log_beta(U, p.beta_U_a[:, None], p.beta_U_b[:, None], nU[:, None])
 
 
-def search_full(lay: WindowLayout, j, q, key, v, LId2, LUp, fill, cx=None):
-    """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`)."""
+def search_full_batch(lay: WindowLayout, j, q, keys, v, LIall, LUp, fill, cx=None):
+    """`search_full` of K trials. Under a cell-wise reading log P(U|O) over the grid is evaluated
+    first, at batch level (`cell_lu`: inside the vmap its gathers fused into the entropy and ran
+    as scalar code, 0.9–1.5 k touches/s with every touch on the full grid)."""
+    K = v.shape[0]
+    LU = None if cx is None else _materialize(
+        cell_lu(lay, cx, jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (K, lay.V))), v[0] >= 0)
+    return jax.vmap(partial(search_full, lay, j))(q, keys, v, LIall, LUp, fill, LU)
+
+
+def search_full(lay: WindowLayout, j, q, key, v, LIall, LUp, fill, LU=None):
+    """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`); `LU`
+    the cell-wise reading's log P(U|O) over the grid (`search_full_batch`)."""
     shape = lay.shape
     xyz = unflatten(v, shape)
     d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
-    LI = LId2[lay.at[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]]
+    LI = LIall[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
     S = tar.saliency(fill.reshape(shape)).reshape(-1)
-    if cx is None:
+    if LU is None:
         LU = jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + s for w, s in zip(lay.pw, shape))).reshape(-1)
-    else:
-        one = jax.tree_util.tree_map(lambda a: a[None], cx)
-        LU = cell_lu(lay, one, jnp.arange(lay.V, dtype=jnp.int32)[None])[0]
     score = LI + LU + tar.log_beta(S, *q)
     return _select(score, lay.config, key, j), jnp.bool_(True)
 
@@ -397,8 +409,8 @@ def _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad, cx):
                           lay.slots[i - 1])
     if not lay.wide_enough:
         passed.append(bad)
-        full = jax.vmap(partial(search_full, lay, j))
-        nxt, bad = refine(full, (qS, keys, v, tables.LI_d2, s.LU, s.fill, cx), nxt, bad, lay.slots[-1])
+        full = partial(search_full_batch, lay, j)
+        nxt, bad = refine(full, (qS, keys, v, tables.LI_all, s.LU, s.fill, cx), nxt, bad, lay.slots[-1])
     return nxt, bad, passed
 
 
