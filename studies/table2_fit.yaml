@@ -8,20 +8,20 @@
 #
 # The box: every π_tar parameter 0.1×–10× its default on a log scale; α and β through α − 1 and
 # β − 1 (α − 1 = 0.01 × 0.1…10; β − 1 = 8 × 0.1…10, since β must stay above 1); σ 0.2×–4×;
-# stop_coverage 0.5–1 (linear). The start is the paper's parameters (SPEC defaults).
+# stop_coverage 0.3–1 (linear). The start is the paper's parameters (SPEC defaults).
 #
 # Each generation's population is one sweep over design points, scenarios I–III, every member on
 # the same trial keys (common random numbers). Rerun the same command to resume a killed fit from
 # its last finished generation; the same seed writes the same bytes.
 #
-# Budget: 16 members × 120 generations × 3 scenarios × 16 trials = 92,160 trials per reading
+# Budget: 16 members × 120 generations × 3 scenarios × 64 trials = 368,640 trials per reading
 # (a few million touches), then 3 × 1,000 validation trials; sized from the touches/s of a
 # scaled-down copy of this file on the 2-core machine (docs/fit.md "Budget"). Each reading's
 # provenance.json records the touches/s of its own run.
 name: table2_fit
 out: results/studies/table2_fit
 seed: 0
-trials: 16                     # per member and scenario (the paper had 10)
+trials: 64                     # per member and scenario (the paper had 10)
 chunk: 512
 scenarios: [I, II, III]
 studies:
@@ -42,7 +42,7 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
     settings: {reading: nearest}
   nearest-face:
     study: explore

@@ -7,7 +7,7 @@
 name: table2_fit_seed1
 out: results/studies/table2_fit_seed1
 seed: 1
-trials: 16                     # per member and scenario (the paper had 10)
+trials: 64                     # per member and scenario (the paper had 10)
 chunk: 512
 scenarios: [I, II, III]
 studies:
@@ -28,7 +28,7 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
     settings: {reading: nearest}
   nearest-face:
     study: explore
