@@ -14,12 +14,12 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
     scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
       beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear}
     fixed: {reading: nearest}
     scenarios: [I, II, III]
-    trials: 16
+    trials: 64
     population: 16
     generations: 120
     sigma0: 0.25
@@ -49,12 +49,12 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
     scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
       beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear}
     fixed: {reading: nearest-face}
     scenarios: [I, II, III]
-    trials: 16
+    trials: 64
     population: 16
     generations: 120
     sigma0: 0.25
@@ -84,13 +84,13 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
       u_sigma: [0.25, 5.0]
     scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
       beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear, u_sigma: log(x)}
     fixed: {reading: nearest-decay}
     scenarios: [I, II, III]
-    trials: 16
+    trials: 64
     population: 16
     generations: 120
     sigma0: 0.25
@@ -120,13 +120,13 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
       u_sigma: [0.25, 5.0]
     scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
       beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear, u_sigma: log(x)}
     fixed: {reading: decay-omega}
     scenarios: [I, II, III]
-    trials: 16
+    trials: 64
     population: 16
     generations: 120
     sigma0: 0.25
@@ -156,12 +156,12 @@ studies:
       beta_U_b: [0.1, 10.0]
       beta_S_a: [0.3, 30.0]
       beta_S_b: [0.1, 10.0]
-      stop_coverage: [0.5, 1.0]
+      stop_coverage: [0.3, 1.0]
     scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
       beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear}
     fixed: {reading: 'examples/my_reading.py:knn3'}
     scenarios: [I, II, III]
-    trials: 16
+    trials: 64
     population: 16
     generations: 120
     sigma0: 0.25

@@ -9,13 +9,13 @@ parameters:
   beta_U_b: [0.1, 10.0]
   beta_S_a: [0.3, 30.0]
   beta_S_b: [0.1, 10.0]
-  stop_coverage: [0.5, 1.0]
+  stop_coverage: [0.3, 1.0]
   u_sigma: [0.25, 5.0]
 scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x), beta_U_b: log(x),
   beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear, u_sigma: log(x)}
 fixed: {reading: nearest-decay}
 scenarios: [I, II, III]
-trials: 16
+trials: 64
 population: 16
 generations: 120
 sigma0: 0.25

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7c5599c90ac047a9054619578adc8d79a176c9e5694a6fcd179c5e793a7fb854
+  sha256: 33fbe7740376006b44a8914887e3f961c0961431021a7d119332974f6e44494e
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 94d4a3bbd33dab76b3bb8df8bcaf25174595bc5402d1c2ded6df807fad5aedbc
+  sha256: 80e50401e222d423605516f7b7fcec6dbf9469fbaf94e8618d26c227b6b6a8bd
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 759d47f89f2a186a1340ef800e541b221de1a25c99e56dfd9b4f3621ea0c99ce
+  sha256: 141daa829f59d080245d5b26f11a4f2856a2406f3235fb5681e2bfffcb3afb92
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 82c09f5fd4afe009827f3b367a95417a81d985bb90bfc4b514a839748019a306
+  sha256: 0ce4f78b4231848b767af4f3e5f66e3666158d6442e854e9ea8787d49465fcb5
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: eb545d2e21aa0075fe55c40539ca9438aa42cd47cc10ff547d79d788b26e6424
+  sha256: 5ed9a126a115fa5d0c42395d828e1681c100e86757f177ce5089a37eb0f0afe5
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
@@ -17,5 +17,5 @@ inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291
 design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, reading]
   rows: 16
-  sha256: fd4ea8024a441d16cd88bc220977badf1df15975a45468d53702b5e84839df70
+  sha256: 95d2e4d816933f06cc15e942f18475f47bb2a7ef670fe543be887b7f24a336d7
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
@@ -17,5 +17,5 @@ inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291
 design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, reading]
   rows: 16
-  sha256: edab5c916dd9a2cb0eabb73467591a97b70c387bf51f3c1b66cd2d1aef9a85c0
+  sha256: bb2f553eb97edd4d0350f4c0d60f361332dc94ce0507d1e14e35d19a1ac13b30
 horizon: 100

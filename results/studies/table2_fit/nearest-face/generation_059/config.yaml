@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
@@ -17,5 +17,5 @@ inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291
 design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, reading]
   rows: 16
-  sha256: 77e6a214a21c79e58ad2272e1f535e3b633d6397d49dd1ad23dd3a4ee26a35cc
+  sha256: 0a3bb408446146a2cd965cec53fd01fcac063e95a181f85b773482d670df8aca
 horizon: 100

@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
@@ -17,5 +17,5 @@ inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291
 design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, reading]
   rows: 16
-  sha256: 43d683d8efd09626067116b609605f7a37b630a38f644f02a5354e306eb3bb87
+  sha256: 19d237d4d231d19dfc7a4039ac15463a35ab2ca2e1e190e4e90a3a0ddbcb5783
 horizon: 100

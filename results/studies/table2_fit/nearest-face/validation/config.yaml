@@ -6,15 +6,15 @@ materials: default
 trials: 1000
 seed: 1
 sweep:
-  alpha: [1.08737]
-  beta: [78.4511]
-  beta_I_a: [1.83868]
-  beta_I_b: [4.16044]
-  beta_U_a: [3.93961]
-  beta_U_b: [0.158348]
-  beta_S_a: [28.2443]
-  beta_S_b: [0.170739]
-  stop_coverage: [0.541546]
+  alpha: [1.00131]
+  beta: [12.7512]
+  beta_I_a: [3.29068]
+  beta_I_b: [16.1274]
+  beta_U_a: [3.80033]
+  beta_U_b: [0.151594]
+  beta_S_a: [25.7411]
+  beta_S_b: [1.08048]
+  stop_coverage: [0.635037]
   reading: [nearest-face]
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]

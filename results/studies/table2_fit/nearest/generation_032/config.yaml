@@ -3,7 +3,7 @@ hapjax: 0.1.0
 study: explore
 scenarios: [I, II, III]
 materials: default
-trials: 16
+trials: 64
 seed: 0
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
@@ -17,5 +17,5 @@ inputs_sha256: {materials: 543b83ad2def63cb0cc6fc9f09ebf8e3bc73c9afe45d2b9fe5291
 design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, reading]
   rows: 16
-  sha256: f9aa609ab675c15577106a0c213f471ed97a68de5394a93735df1a6b71bfce98
+  sha256: 74cee5c7b489ff5c9bd6551fc31b6d4e81b9918e6494bb1094ab0f9fc646abab
 horizon: 100

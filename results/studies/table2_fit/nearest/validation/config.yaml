@@ -6,15 +6,15 @@ materials: default
 trials: 1000
 seed: 1
 sweep:
-  alpha: [1.00155]
-  beta: [4.68108]
-  beta_I_a: [3.43328]
-  beta_I_b: [23.711]
-  beta_U_a: [16.5204]
-  beta_U_b: [0.447323]
-  beta_S_a: [7.10175]
-  beta_S_b: [0.154982]
-  stop_coverage: [0.5]
+  alpha: [1.0217]
+  beta: [1.81085]
+  beta_I_a: [0.390499]
+  beta_I_b: [6.96867]
+  beta_U_a: [15.8096]
+  beta_U_b: [0.530855]
+  beta_S_a: [8.45865]
+  beta_S_b: [0.562708]
+  stop_coverage: [0.478654]
   reading: [nearest]
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   reading]
