@@ -107,7 +107,9 @@ def test_fast_kernel_proves_most_touches(table, scenarios):
 @given(a=st.floats(0.2, 6.0), b=st.floats(0.2, 6.0), s=st.floats(0.0, 1.0))
 def test_log_beta_sup_bounds_the_clipped_density(a, b, s):
     """log_beta_sup(s) ≥ max of log_beta over x ∈ [0, s] (SciPy, fine grid incl. the ends), and
-    is attained: it is no more than the grid's max plus the grid's resolution error."""
+    is attained: it is no more than the grid's max plus the grid's resolution error. The
+    reference reads s as float32 holds it (s = 0.99999 at b = 0.5 is 0.0007 apart otherwise)."""
+    s = float(np.float32(s))
     sup = float(ex.log_beta_sup(jnp.float32(s), jnp.float32(a), jnp.float32(b)))
     xs = np.concatenate([np.linspace(0.0, s, 20001), [s]])
     ref = float(np.max(R.log_beta(xs, a, b)))
