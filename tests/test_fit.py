@@ -328,9 +328,15 @@ def test_report_section_is_computed_from_the_fit_folder(tmp_path):
     moved = {k: float(v) for k, v in re.findall(r"(beta_\w+) ([0-9.]+) \(", near)}
     assert moved == {"beta_S_b": pytest.approx(2.0, rel=0.05), "beta_U_a": pytest.approx(3.0, rel=0.05)}
     assert "![region I](studies/table2_fit/region_I.png)" in text
+    assert "Not finished" not in text
+    (folder / "config.yaml").write_text(yaml.safe_dump(
+        {"studies": {"near": {"method": "cmaes", "generations": 12}, "long": {"method": "cmaes", "generations": 3},
+                     "later": {"method": "cmaes", "generations": 40}}}))
+    assert "Not finished in this folder: `later` (0 of 40 generations)" in "\n".join(fit_section(tmp_path))
     (folder / "near" / "validation.csv").unlink()                       # only `long` left: the answer is no
     text = "\n".join(fit_section(tmp_path))
     assert "No configuration found matches" in text and "what gives way is l" in text
+    assert "`near` (12 of 12 generations)" in text
 
 
 def test_params_file_and_fit_import_without_jax():

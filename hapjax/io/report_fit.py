@@ -123,6 +123,21 @@ def _seed_words(other: tuple, total: float, total_sd: float, obj_sd: float | Non
     return out + "."
 
 
+def _unfinished(folder: Path, done: set) -> list[str]:
+    """The study's fits (its `config.yaml`) without a finished validation, each with how many of
+    its generations its history holds."""
+    cfg = folder / "config.yaml"
+    subs = (yaml.safe_load(cfg.read_text()) or {}).get("studies", {}) if cfg.exists() else {}
+    out = []
+    for name, sub in subs.items():
+        if name in done or not isinstance(sub, dict) or sub.get("method") != "cmaes":
+            continue
+        hist = folder / name / "history.csv"
+        gens = len({r["generation"] for r in _rows(hist)}) if hist.exists() else 0
+        out.append(f"`{name}` ({gens} of {sub.get('generations', '?')} generations)")
+    return out
+
+
 def fit_section(out_dir) -> list[str]:
     """The section's Markdown lines (`out_dir`: the folder REPORT.md is written to)."""
     L = ["## Can the paper's model give the paper's Table II?\n"]
@@ -208,6 +223,10 @@ def fit_section(out_dir) -> list[str]:
                  f"`{close[0]}` (Σ z² = {close[1]:.1f}: {zl:.1f} from l, {zg:.1f} from Γ/l); what gives way is "
                  f"{'l' if zl > zg else 'Γ/l'}, the furthest being Scenario {worst[0][0]}'s "
                  f"{'l' if worst[0][1] == 'l' else 'Γ/l'} at {worst[1]:+.1f} standard errors.\n")
+    pending = _unfinished(folder, {n for n, _ in fits})
+    if pending:
+        L.append("Not finished in this folder: " + ", ".join(pending) + "; `hapjax study "
+                 "studies/table2_fit.yaml` resumes them from their last finished generation.\n")
     L.append("Every configuration each fit evaluated, per scenario, with the paper's ten trials and each "
              "reading's best fit (the region each reading can attain), and the fits' convergence:\n")
     for s in SCENARIOS:
