@@ -79,7 +79,7 @@ def test_one_trial_per_slot_matches_many_per_slot_on_a_policy(table, scenario):
 def test_trials_do_not_depend_on_chunk_or_devices(table, scenario):
     """`simulate` on the generic kernel: chunks of 3 on two devices (slots refilled within each
     device's share) give the trials of one chunk of 9 on one device."""
-    kw = dict(table=table, reading="nearest-decay", max_touches=20, trace=True)
+    kw = dict(table=table, reading="nearest-decay", max_touches=20, trace=True, kernel="generic")
     a = simulate(scenario, 9, chunk=3, n_devices=2, **kw)
     b = simulate(scenario, 9, chunk=9, n_devices=1, **kw)
     for f in ("l", "gamma", "path", "e", "c", "active"):

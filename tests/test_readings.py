@@ -95,10 +95,9 @@ def test_generic_kernel_gives_the_window_kernels_trials(runs, reading, tie):
 
 
 #: the cell-wise readings the window kernel runs (`readings.CELLS`); its trials against the
-#: generic kernel's for each, by default for `nearest-decay` (U evaluated in the window by
-#: entropy; tests/test_cells.py runs every cell-wise reading on the window kernel)
-CELLWISE = [r if r == "nearest-decay" else pytest.param(r, marks=pytest.mark.slow)
-            for r, c in rd.CELLS.items() if c.window]
+#: generic kernel's for each under -m slow (the default run replays the window kernel's trials
+#: of both against the NumPy reference, and `nearest-face`'s against the dense kernel's)
+CELLWISE = [pytest.param(r, marks=pytest.mark.slow) for r, c in rd.CELLS.items() if c.window]
 #: far from the defaults: P(U|O) = B(3, 2), whose sup over a tile's U can lie inside it, b_S ≠ 1,
 #: a wide σ; traced, so the same compiles as the defaults. (Not b_U < 1: the decay readings' U
 #: then scores best within float32's last digits of 1, where kernels that round alike only up to

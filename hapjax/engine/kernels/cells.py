@@ -5,8 +5,8 @@ Under a cell-wise reading Ω and U of a voxel depend only on its owner (the near
 earliest on ties) and its squared distance d² to it. The window kernel keeps, per trial, the
 ownership key d²·H + t of every voxel (t the owner's first-visit touch) and, by first-visit
 touch, each visited voxel's posterior, Ω and U: from these (`owned`) the kernel's `cell_lu`
-evaluates log P(U|O) at any
-voxels — the window's, the tiles' at a block start — and nothing else is kept per voxel. A touch
+evaluates log P(U|O) at any voxels — the window's, the grid's at a block start and at the
+full-grid fallback — and nothing else is kept per voxel. A touch
 changes the maps only in the toucher's cell, at distances ≥ the box distance d₀ of each tile;
 a cell's values are monotone in d², so they lie between its values at d₀ and at d² = ∞
 (`hull`), which widens the tile bounds.
