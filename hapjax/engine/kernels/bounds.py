@@ -20,17 +20,17 @@ def _tile_shape(shape):
     return tuple(min(d for d in range(1, s + 1) if s % d == 0 and s // d <= 8) for s in shape)
 
 
-def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None):
-    """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [0, s], s ∈ [0, 1] (for a proof).
+def log_beta_sup(s, a, b, log_density=tar.log_beta, log_norm=None, lo=0.0):
+    """max of `log_density(x, a, b)` (`target.log_beta`) over x ∈ [lo, s] ⊂ [0, 1] (for a proof).
 
     (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2), so the
-    maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at 0
-    and x* take the shape of a and b (one per trial), only the one at s that of s. `log_norm`:
+    maximum over an interval is at one of its ends or at x* when x* lies in it. The terms at lo
+    and x* take the shape of a and b (one per trial), the one at s that of s. `log_norm`:
     betaln(a, b), passed on to `log_density`.
     """
     xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    at_xs = jnp.where(xs <= s, log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
-    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs), a, b, log_norm),
+    at_xs = jnp.where((xs >= lo) & (xs <= s), log_density(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
+    return jnp.maximum(jnp.maximum(log_density(jnp.zeros_like(xs) + lo, a, b, log_norm),
                                    log_density(s, a, b, log_norm)), at_xs)
 
 

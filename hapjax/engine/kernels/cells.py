@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from hapjax.model import target as tar
+from hapjax.engine.kernels.bounds import log_beta_sup
 from hapjax.model.readings import CellInputs
 
 #: Slack of a hull (Ω and U are in [0, 1]). A map's float32 rounding is not monotone in d²: the
@@ -26,13 +26,8 @@ HULL_SLACK = 1e-5
 
 
 def log_beta_sup_on(lo, hi, a, b, log_norm):
-    """max of `target.log_beta(x, a, b)` over x ∈ [lo, hi] ⊂ [0, 1] (a bound for a proof).
-
-    (a−1) log x + (b−1) log(1−x) has at most one critical point, x* = (a−1)/(a+b−2): the
-    maximum is at an end or at x* when x* lies inside."""
-    xs = jnp.where(a + b != 2.0, (a - 1.0) / jnp.where(a + b != 2.0, a + b - 2.0, 1.0), 0.0)
-    at_xs = jnp.where((xs >= lo) & (xs <= hi), tar.log_beta(jnp.clip(xs, 0.0, 1.0), a, b, log_norm), -jnp.inf)
-    return jnp.maximum(jnp.maximum(tar.log_beta(lo, a, b, log_norm), tar.log_beta(hi, a, b, log_norm)), at_xs)
+    """max of `target.log_beta(x, a, b)` over x ∈ [lo, hi] ⊂ [0, 1] (`bounds.log_beta_sup`)."""
+    return log_beta_sup(hi, a, b, log_norm=log_norm, lo=lo)
 
 
 def owned(own, H, post_tv, U_tv, O_tv):
