@@ -21,21 +21,35 @@ print(cache.stats["last"])
 """
 
 
-def _run(tmp, cache, out, *extra):
-    env = dict(os.environ, HAPJAX_CACHE=str(cache), HAPJAX_EXECUTABLES="1", PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu",
-               XLA_FLAGS="--xla_force_host_platform_device_count=1")
+def _run(tmp, cache, out, *extra, executables="1"):
+    env = dict(os.environ, HAPJAX_CACHE=str(cache), HAPJAX_EXECUTABLES=executables, PYTHONPATH=str(REPO),
+               JAX_PLATFORMS="cpu", XLA_FLAGS="--xla_force_host_platform_device_count=1")
     r = subprocess.run([sys.executable, "-c", RUN, str(tmp / out), *extra], env=env, capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return r.stdout.strip().splitlines()[-1], np.load(tmp / out)
 
 
-@pytest.mark.slow  # two processes and a compile each; the executable cache is opt-in
+@pytest.mark.slow  # two processes and a compile each
 def test_second_process_loads_the_executable_and_gets_the_same_bits(tmp_path):
     how1, a = _run(tmp_path, tmp_path / "c", "a.npz")
     how2, b = _run(tmp_path, tmp_path / "c", "b.npz")
     assert (how1, how2) == ("compiled", "disk")
     assert list((tmp_path / "c" / "executables").glob("*.exe"))
+    for k in a.files:
+        assert a[k].tobytes() == b[k].tobytes(), k
+
+
+@pytest.mark.slow   # three processes, a compile in two
+def test_an_executable_stored_beside_jax_cache_loads_in_a_third_process(tmp_path):
+    """The first process fills only JAX's compilation cache; the second, storing the executable,
+    must compile it afresh: re-serialized from JAX's cache, the generic kernel's executable lacked
+    kernels in the third process (NOT_FOUND: Function ... not found)."""
+    c = tmp_path / "c"
+    how0, a = _run(tmp_path, c, "a.npz", "nearest-all", executables="0")
+    how1, _ = _run(tmp_path, c, "b.npz", "nearest-all")
+    how2, b = _run(tmp_path, c, "d.npz", "nearest-all")
+    assert (how0, how1, how2) == ("jit", "compiled", "disk")
     for k in a.files:
         assert a[k].tobytes() == b[k].tobytes(), k
 

@@ -59,16 +59,11 @@ def scenario():
 
 
 def test_path_trial0_has_a_legend_of_every_mark(saved, scenario, tmp_path):
-    import matplotlib.pyplot as plt
-
-    from hapjax.io.plots.explore import plot_path
+    from hapjax.io.plots.explore import figure_path
 
     table = default_table()
     path = np.argwhere(np.asarray(scenario.benchmark))[:12]
-    fig, ax = plt.subplots()
-    plot_path(ax, scenario, path, len(path), names=table.names)
-    fig.savefig(tmp_path / "path_trial0.png")
-    plt.close(fig)
+    figure_path(scenario, path, len(path), tmp_path / "path_trial0.png", names=table.names)
     (_, f), = saved
     assert_readable(f)
     texts = " | ".join(_legend_texts(f.axes[0]))

@@ -2,15 +2,18 @@
 
 A cycle through a function-level import runs today and breaks the day someone moves an import
 to the top of a file; it also says that two modules are one idea split in two. The graph is read
-from the source (ast), so the test imports nothing of hapjax.
+from the source (ast), so the test imports nothing of hapjax. The last test runs one fresh process:
+what a warm start imports (every module it loads is paid on every run).
 """
 
 from __future__ import annotations
 
 import ast
+import os
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent / "hapjax"
+REPO = Path(__file__).resolve().parent.parent
+ROOT = REPO / "hapjax"
 
 
 def _module_name(path: Path) -> str:
@@ -92,3 +95,19 @@ def test_cycles_are_found():
 def test_no_import_cycle_in_hapjax():
     found = cycles(import_graph())
     assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+def test_a_run_imports_no_heavy_scipy_modules():
+    """Building a scenario, its statistics and its explore figures import neither scipy.stats nor
+    scipy.ndimage (0.7 s and 0.3 s of every warm start; `hapjax.model.distance` and
+    `intervals.t_quantile`'s stdtrit stand in), nor pyplot."""
+    import subprocess
+    import sys
+
+    code = ("import sys, hapjax; from hapjax.studies import intervals; import hapjax.io.plots.explore; "
+            "hapjax.load_scenario('II'); intervals.t_quantile(8); "
+            "bad = [m for m in ('scipy.stats', 'scipy.ndimage', 'matplotlib.pyplot') if m in sys.modules]; "
+            "assert not bad, bad")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
+                       env=dict(os.environ, JAX_PLATFORMS="cpu"))
+    assert r.returncode == 0, r.stderr

@@ -71,11 +71,9 @@ def cache_root() -> Path | None:
 def folder() -> Path | None:
     """Where executables are kept, created on demand; None when off or not writable.
 
-    Off unless HAPJAX_EXECUTABLES=1: a generic-kernel executable serialized by one process and
-    loaded by another failed at its first device-to-host copy on jax/jaxlib 0.10.2 XLA:CPU
-    ("NOT_FOUND: Function iota_subtract_fusion not found"), so until that is understood the
-    default is JAX's own persistent compilation cache (`hapjax.engine.xla_cache.enable_compilation_cache`)."""
-    if os.environ.get("HAPJAX_EXECUTABLES", "").strip().lower() not in ("1", "on", "yes", "true"):
+    On unless HAPJAX_CACHE or HAPJAX_EXECUTABLES says off (HAPJAX_EXECUTABLES=0 keeps JAX's own
+    persistent compilation cache, `hapjax.engine.xla_cache`, and traces every run)."""
+    if os.environ.get("HAPJAX_EXECUTABLES", "").strip().lower() in OFF:
         return None
     root = cache_root()
     if root is None:
@@ -210,6 +208,25 @@ def _store(path: Path, doc: dict, compiled) -> None:
         pass
 
 
+def _compile_fresh(lowered):
+    """`lowered.compile()` by XLA in this process, never read from JAX's persistent compilation
+    cache. An executable that JAX loaded from its cache and that is serialized again loses kernels:
+    on jax/jaxlib 0.10.2 XLA:CPU a third process that loads it fails at its first device-to-host
+    copy ("NOT_FOUND: Function iota_subtract_fusion not found"). Compiled afresh, it loads in any
+    process (tests/test_cache.py). JAX's cache is left as it was: on, at the same folder."""
+    import jax
+    from jax.experimental.compilation_cache import compilation_cache as jax_cache
+
+    was = jax.config.jax_enable_compilation_cache
+    jax_cache.reset_cache()          # JAX decides once per process whether its cache is used
+    jax.config.update("jax_enable_compilation_cache", False)
+    try:
+        return lowered.compile()
+    finally:
+        jax.config.update("jax_enable_compilation_cache", was)
+        jax_cache.reset_cache()
+
+
 def _compiled(function: str, jitted, args: tuple, static: dict, lower_args: tuple):
     """`jitted` compiled for `args` (its dynamic arguments) and `static`: from this process's
     memory, from disk, or lowered with `lower_args` and compiled now (then stored)."""
@@ -233,7 +250,7 @@ def _compiled(function: str, jitted, args: tuple, static: dict, lower_args: tupl
         stats["disk"] += 1
         stats["last"] = "disk"
     else:
-        compiled = jitted.lower(*lower_args).compile()
+        compiled = _compile_fresh(jitted.lower(*lower_args))
         _store(path, doc, compiled)
         stats["compiled"] += 1
         stats["last"] = "compiled"

@@ -62,12 +62,9 @@ class Drawer:
         return plot_noise_bars(counts, noises, samples, trials, path=path)
 
     def scenarios(self, scenarios, path, counts=None, fill_label="", names=None, trials=None):
-        import matplotlib.pyplot as plt
-
         from hapjax.io.plots.explore import figure_scenarios
 
         figure_scenarios(scenarios, path, counts=counts, fill_label=fill_label, names=names, trials=trials)
-        plt.close("all")
 
     def model(self, params, path):
         from hapjax.io.plots.model import plot_model

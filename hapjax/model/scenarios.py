@@ -26,9 +26,9 @@ from pathlib import Path
 
 import jax
 import numpy as np
-from scipy import ndimage
 
 from hapjax.errors import HapjaxError
+from hapjax.model.distance import distance_to
 from hapjax.model.materials import MATERIAL_NAMES, MaterialTable, default_table
 
 BUILTIN = ("I", "II", "III")
@@ -209,7 +209,7 @@ def make_scenario(materials: np.ndarray, start, task, name: str = "custom",
     if not bench.any():
         raise HapjaxError(f"scenario {name}: no benchmark voxels: no M{a + 1} voxel has a face "
                           f"neighbour of M{b + 1}")
-    dist = ndimage.distance_transform_edt(~bench).astype(np.float32)
+    dist = distance_to(bench).astype(np.float32)
     # converted by NumPy and put on the device as they are: no one-op XLA program to compile
     put = jax.device_put
     return Scenario(materials=put(np.asarray(m, np.int32)), start=put(np.asarray(start, np.int32)),

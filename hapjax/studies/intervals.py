@@ -62,9 +62,9 @@ def wilson(successes, n, z: float = Z95):
 
 def t_quantile(n: int) -> float:
     """t(0.975, n − 1), the 95 % two-sided Student-t quantile for a mean of n values."""
-    from scipy.stats import t as student
+    from scipy.special import stdtrit  # what scipy.stats.t.ppf computes, without scipy.stats' 0.7 s import
 
-    return float(student.ppf(0.975, n - 1))
+    return float(stdtrit(n - 1, 0.975))
 
 
 def mean_interval(n: int, mean: float, std: float | None, lower: float | None = None,

@@ -155,16 +155,12 @@ def run(args):
                 params={k: float(v) for k, v in vars(run_.params).items()}, params_file=args.params)
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
-    from hapjax.io.plots.explore import figure_scenarios, plot_path
+    from hapjax.io.plots.explore import figure_path, figure_scenarios
 
     figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)",
                      names=table.names, trials=run_.n)
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(3.4, 5.6))
-    plot_path(ax, sc, run_.path[0], run_.l[0], title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
-    fig.tight_layout()
-    fig.savefig(out / "path_trial0.png", dpi=150)
-    plt.close(fig)
+    figure_path(sc, run_.path[0], run_.l[0], out / "path_trial0.png",
+                title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
     s = summ
     print(f"scenario {sc.name} ({label}), {run_.n} trials: l = {s['l']['mean']:.1f} ± {s['l']['std']:.1f}, "
           f"Γ = {s['gamma']['mean']:.2f} ± {s['gamma']['std']:.2f}, Γ/l = {s['gamma_per_l']['mean']:.3f} "

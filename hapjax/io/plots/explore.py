@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 #: Colours of the task's two materials (a, b) in the benchmark panels.
 MATERIAL_COLOURS = ("#7fb3d5", "#c8a165")
@@ -88,7 +86,9 @@ def figure_scenarios(scenarios, path, counts=None, fill_label="", names=None, tr
     """
     n = len(scenarios)
     rows = 2 if counts is not None else 1
-    fig, axes = plt.subplots(rows, n, figsize=(3.6 * n, 4.8 * rows), squeeze=False)
+    fig = Figure(figsize=(3.6 * n, 4.8 * rows))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, n, squeeze=False)
     for j, sc in enumerate(scenarios):
         plot_benchmark(axes[0, j], sc)
         if counts is not None:
@@ -100,4 +100,12 @@ def figure_scenarios(scenarios, path, counts=None, fill_label="", names=None, tr
                           framealpha=0.8)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
-    plt.close(fig)
+
+
+def figure_path(scenario, path_xyz, l, path, title=None, names=None):
+    """One trial's path over the ground truth (`plot_path`), saved at `path`."""
+    fig = Figure(figsize=(3.4, 5.6))
+    FigureCanvasAgg(fig)
+    plot_path(fig.subplots(), scenario, path_xyz, l, title=title, names=names)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
