@@ -33,13 +33,17 @@ PARAMS = ExploreParams(u_sigma=1.7).as_arrays()
 def test_cells_are_their_readings(name, shape):
     """Ω and U of the cell form, fed each voxel's nearest visited voxel and d², are the reading's
     maps bit for bit (visited voxels included: d² = 0)."""
-    cell = rd.CELLS[name]
-    for seed in range(3):
-        x = rd.example_inputs(shape, seed=seed, n_visits=4)
+    cell, reading = rd.CELLS[name], rd.get_reading(name)
+
+    @jax.jit            # one compile for the three seeds (eager, decay-omega took 4 s a shape)
+    def both(x):
         c = rd.CellInputs(post=x.post_nearest, omega=x.omega[x.nearest], U=x.U[x.nearest], d2=x.d2_nearest)
-        maps = rd.as_maps(rd.get_reading(name)(x, PARAMS))
-        np.testing.assert_array_equal(np.asarray(cell.U(c, PARAMS)), np.asarray(maps.U))
         om = x.omega[x.nearest] if cell.omega is None else cell.omega(c, PARAMS, x.task)
+        return (cell.U(c, PARAMS), om), rd.as_maps(reading(x, PARAMS))
+
+    for seed in range(3):
+        (u, om), maps = both(rd.example_inputs(shape, seed=seed, n_visits=4))
+        np.testing.assert_array_equal(np.asarray(u), np.asarray(maps.U))
         np.testing.assert_array_equal(np.asarray(om), np.asarray(maps.omega))
 
 
@@ -78,6 +82,9 @@ def test_a_cells_maps_lie_in_its_hull(seed, spread, sigma):
         assert np.all(lo <= smin) and np.all(hi >= smax), (name, what)
 
 
+_sup_on = jax.jit(cells.log_beta_sup_on)     # one compile for every example
+
+
 @settings(max_examples=40, deadline=None)
 @given(a=st.floats(0.3, 8.0), b=st.floats(0.3, 8.0), lo=st.floats(0.0, 1.0), w=st.floats(0.0, 1.0))
 def test_log_beta_sup_on_bounds_the_density_on_an_interval(a, b, lo, w):
@@ -86,7 +93,7 @@ def test_log_beta_sup_on_bounds_the_density_on_an_interval(a, b, lo, w):
     lo = float(np.float32(lo))
     hi = float(np.float32(lo + w * (1.0 - lo)))     # the interval as float32 holds it
     nrm = float(jax.scipy.special.betaln(a, b))
-    sup = float(cells.log_beta_sup_on(jnp.float32(lo), jnp.float32(hi), jnp.float32(a), jnp.float32(b), jnp.float32(nrm)))
+    sup = float(_sup_on(jnp.float32(lo), jnp.float32(hi), jnp.float32(a), jnp.float32(b), jnp.float32(nrm)))
     xs = np.concatenate([np.linspace(lo, hi, 20001), [lo, hi]])
     ref = float(np.max(R.log_beta(xs, a, b)))
     assert sup >= ref - 1e-4 * max(1.0, abs(ref))

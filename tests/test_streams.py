@@ -43,15 +43,16 @@ def test_stream_index():
 
 
 def test_a_setting_gives_the_same_trials_wherever_it_sits(tmp_path):
-    alone = _sweep(tmp_path, "alone", [("noise", "0.5"), ("max_touches", "12")])
+    # σ = 0.5 first beside 0.25, then second beside 0: two sweeps of one batch shape (one compile)
+    first = _sweep(tmp_path, "first", [("noise", "0.5,0.25"), ("max_touches", "12")])
     second = _sweep(tmp_path, "second", [("noise", "0,0.5"), ("max_touches", "12")])
-    assert _trials(alone, 0) == _trials(second, 1)
+    assert _trials(first, 0) == _trials(second, 1)
     assert _trials(second, 0) != _trials(second, 1)          # the parameters still matter
-    prov = json.loads((alone / "provenance.json").read_text())
+    prov = json.loads((first / "provenance.json").read_text())
     assert KEY_RULE["explore", "common"] in json.dumps(prov)
-    # and it is the trials `simulate` gives with the same parameters and seed
-    run = simulate("I", 3, noise=0.5, max_touches=12, n_devices=1)
-    assert [int(x[1]) for x in _trials(alone, 0)] == run.l.tolist()
+    # and it is the trials `simulate` gives with the same parameters and seed (six: the same shape)
+    run = simulate("I", 6, noise=0.5, max_touches=12, n_devices=1)
+    assert [int(x[1]) for x in _trials(first, 0)] == run.l[:3].tolist()
 
 
 @pytest.mark.slow  # a second sweep compile; the position rule stays in the default run
