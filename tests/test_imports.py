@@ -98,15 +98,15 @@ def test_no_import_cycle_in_hapjax():
 
 
 def test_a_run_imports_no_heavy_scipy_modules():
-    """Building a scenario, its statistics and its explore figures import neither scipy.stats nor
-    scipy.ndimage (0.7 s and 0.3 s of every warm start; `hapjax.model.distance` and
-    `intervals.t_quantile`'s stdtrit stand in), nor pyplot."""
+    """Building a scenario, its statistics and its explore figures import no scipy.stats,
+    scipy.special or scipy.ndimage (0.7, 0.2–0.35 and 0.3 s of a warm start;
+    `hapjax.model.distance` and `intervals.t_quantile`'s table stand in), nor pyplot."""
     import subprocess
     import sys
 
     code = ("import sys, hapjax; from hapjax.studies import intervals; import hapjax.io.plots.explore; "
             "hapjax.load_scenario('II'); intervals.t_quantile(8); "
-            "bad = [m for m in ('scipy.stats', 'scipy.ndimage', 'matplotlib.pyplot') if m in sys.modules]; "
+            "bad = [m for m in ('scipy.stats', 'scipy.special', 'scipy.ndimage', 'matplotlib.pyplot') if m in sys.modules]; "
             "assert not bad, bad")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
                        env=dict(os.environ, JAX_PLATFORMS="cpu"))

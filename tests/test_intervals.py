@@ -24,6 +24,14 @@ def test_wilson_one_rule_everywhere():
     assert iv.wilson(0, 0) == (0.0, 1.0)
 
 
+def test_t_quantile_is_scipys_bit_for_bit():
+    """The shipped table (`hapjax/data/t975.npy`) and the fallback beyond it are SciPy's t.ppf."""
+    df = np.arange(1, iv.T975_MAX_DF + 1)
+    assert np.load(iv.T975_FILE).tobytes() == student.ppf(0.975, df).astype(np.float64).tobytes()
+    for n in (2, 3, 8, 1000, iv.T975_MAX_DF + 1, iv.T975_MAX_DF + 2, 123_457):
+        assert iv.t_quantile(n) == float(student.ppf(0.975, n - 1)), n
+
+
 def test_unbounded_is_student_t():
     rng = np.random.default_rng(0)
     x = rng.normal(3.0, 2.0, 25)

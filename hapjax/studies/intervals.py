@@ -28,6 +28,8 @@ interval is that value (a mean on a bound implies every value on it).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -60,11 +62,34 @@ def wilson(successes, n, z: float = Z95):
     return (float(lo), float(hi)) if scalar else (lo, hi)
 
 
+#: t(0.975, ν) for ν = 1 … 10000 (`hapjax/data/t975.npy`, float64): `scipy.special.stdtrit`'s
+#: values, what `scipy.stats.t.ppf` gives, kept so that a run's statistics import no SciPy
+#: (0.2–0.35 s at every start). Written by `python -m hapjax.studies.intervals`; the tests hold
+#: it to SciPy bit for bit.
+T975_FILE = Path(__file__).resolve().parents[1] / "data" / "t975.npy"
+T975_MAX_DF = 10_000
+
+
+@lru_cache(maxsize=1)
+def _t975() -> np.ndarray:
+    return np.load(T975_FILE)
+
+
 def t_quantile(n: int) -> float:
     """t(0.975, n − 1), the 95 % two-sided Student-t quantile for a mean of n values."""
-    from scipy.special import stdtrit  # what scipy.stats.t.ppf computes, without scipy.stats' 0.7 s import
+    df = int(n) - 1
+    if 1 <= df <= T975_MAX_DF:
+        return float(_t975()[df - 1])
+    from scipy.special import stdtrit  # beyond the table
 
-    return float(stdtrit(n - 1, 0.975))
+    return float(stdtrit(df, 0.975))
+
+
+def write_t975(path: Path = T975_FILE) -> None:
+    """Write the table of `t_quantile` from SciPy."""
+    from scipy.special import stdtrit
+
+    np.save(path, stdtrit(np.arange(1, T975_MAX_DF + 1), 0.975).astype(np.float64))
 
 
 def mean_interval(n: int, mean: float, std: float | None, lower: float | None = None,
@@ -126,3 +151,7 @@ def describe(values, lower: float | None = None, upper: float | None = None) -> 
     sd = float(np.std(x, ddof=1)) if n > 1 else None
     lo, hi = mean_interval(n, m, sd, lower, upper)
     return {"mean": m, "std": sd, "lo": lo, "hi": hi}
+
+
+if __name__ == "__main__":
+    write_t975()
