@@ -13,21 +13,28 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = """
-import sys, numpy as np, hapjax
+import sys, numpy as np, jax, hapjax
 from hapjax.engine import cache
+compiles = []
+jax.monitoring.register_event_duration_secs_listener(
+    lambda event, duration, **_: compiles.append(1) if event == "/jax/core/compile/backend_compile_duration" else None)
 r = hapjax.simulate("I", trials=3, max_touches=6, trace=True, reading=sys.argv[2] if len(sys.argv) > 2 else None)
 np.savez(sys.argv[1], l=r.l, gamma=r.gamma, path=r.path, e=r.e, c=r.c, active=r.active)
+print(len(compiles))
 print(cache.stats["last"])
 """
 
 
-def _run(tmp, cache, out, *extra, executables="1"):
+def _run(tmp, cache, out, *extra, executables="1", devices=1, compiles=None):
     env = dict(os.environ, HAPJAX_CACHE=str(cache), HAPJAX_EXECUTABLES=executables, PYTHONPATH=str(REPO),
-               JAX_PLATFORMS="cpu", XLA_FLAGS="--xla_force_host_platform_device_count=1")
+               JAX_PLATFORMS="cpu", XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}")
     r = subprocess.run([sys.executable, "-c", RUN, str(tmp / out), *extra], env=env, capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    return r.stdout.strip().splitlines()[-1], np.load(tmp / out)
+    n, how = r.stdout.strip().splitlines()[-2:]
+    if compiles is not None:
+        compiles.append(int(n))
+    return how, np.load(tmp / out)
 
 
 @pytest.mark.slow  # two processes and a compile each
@@ -38,6 +45,16 @@ def test_second_process_loads_the_executable_and_gets_the_same_bits(tmp_path):
     assert list((tmp_path / "c" / "executables").glob("*.exe"))
     for k in a.files:
         assert a[k].tobytes() == b[k].tobytes(), k
+
+
+@pytest.mark.slow   # two processes on two devices
+def test_a_warm_process_compiles_nothing(tmp_path):
+    """The second process loads every program it runs, the kernel and the small ones that make
+    its keys and parameters already split over the two devices: XLA compiles nothing."""
+    n = []
+    _run(tmp_path, tmp_path / "c", "a.npz", devices=2, compiles=n)
+    how, _ = _run(tmp_path, tmp_path / "c", "b.npz", devices=2, compiles=n)
+    assert how == "disk" and n[0] > 0 and n[1] == 0, n
 
 
 @pytest.mark.slow   # three processes, a compile in two

@@ -291,43 +291,53 @@ def run_batch(table, scenario, params, keys, config=None, trace: bool = False, k
 
 
 @lru_cache(maxsize=None)
-def _jitted(name: str):
+def _jitted(name: str, mesh=None):
     """The small helpers a run calls before its kernel, jitted (their bits are those of the eager
     call: integer folds, a broadcast), so that a warm run loads them instead of compiling some
-    fifteen one-op programs."""
+    fifteen one-op programs. With a mesh, their outputs come split over it along the batch, as
+    the kernel takes them (no resharding program to compile at each start)."""
     import jax
 
     from hapjax.engine import kernels
 
+    out = {} if mesh is None else {"out_shardings": jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch"))}
     if name == "trial_keys":
-        return jax.jit(kernels.trial_keys, static_argnums=(0, 2))
+        return jax.jit(kernels.trial_keys, static_argnums=(0, 2), **out)
     if name == "broadcast_params":
-        return jax.jit(kernels.broadcast_params, static_argnums=(1,))
+        return jax.jit(kernels.broadcast_params, static_argnums=(1,), **out)
     raise KeyError(name)
 
 
-def trial_keys(seed: int, trial_ids, setting: int = 0):
-    """`hapjax.engine.kernels.trial_keys`, its executable kept like the kernel's."""
+def _sharded(tree, mesh):
+    from hapjax.engine.devices import shard_batch
+
+    return tree if mesh is None else shard_batch(tree, mesh)
+
+
+def trial_keys(seed: int, trial_ids, setting: int = 0, mesh=None):
+    """`hapjax.engine.kernels.trial_keys`, its executable kept like the kernel's; with `mesh`,
+    split over it along the batch (`devices.shard_batch`)."""
     import numpy as np
 
     from hapjax.engine import kernels
 
     ids = np.asarray(trial_ids)
     if folder() is None or ids.size == 0 or ids.min() < 0 or ids.max() >= 2**32:
-        return kernels.trial_keys(seed, trial_ids, setting)
+        return _sharded(kernels.trial_keys(seed, trial_ids, setting), mesh)
     ids = ids.astype(np.uint32)
     seed, setting = int(seed), int(setting)
-    c = _compiled("hapjax.engine.kernels.trial_keys", _jitted("trial_keys"), (ids,),
-                  dict(seed=seed, setting=setting), (seed, ids, setting))
-    return kernels.trial_keys(seed, ids, setting) if c is None else c(ids)
+    c = _compiled("hapjax.engine.kernels.trial_keys", _jitted("trial_keys", mesh), (ids,),
+                  dict(seed=seed, setting=setting, mesh=mesh), (seed, ids, setting))
+    return _sharded(kernels.trial_keys(seed, ids, setting), mesh) if c is None else c(ids)
 
 
-def broadcast_params(params, n: int):
-    """`hapjax.engine.kernels.broadcast_params`, its executable kept like the kernel's."""
+def broadcast_params(params, n: int, mesh=None):
+    """`hapjax.engine.kernels.broadcast_params`, its executable kept like the kernel's; with
+    `mesh`, split over it along the batch."""
     from hapjax.engine import kernels
 
     if folder() is None:
-        return kernels.broadcast_params(params, n)
-    c = _compiled("hapjax.engine.kernels.broadcast_params", _jitted("broadcast_params"), (params,),
-                  dict(n=int(n)), (params, int(n)))
-    return kernels.broadcast_params(params, n) if c is None else c(params)
+        return _sharded(kernels.broadcast_params(params, n), mesh)
+    c = _compiled("hapjax.engine.kernels.broadcast_params", _jitted("broadcast_params", mesh), (params,),
+                  dict(n=int(n), mesh=mesh), (params, int(n)))
+    return _sharded(kernels.broadcast_params(params, n), mesh) if c is None else c(params)

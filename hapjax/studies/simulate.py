@@ -26,7 +26,6 @@ from hapjax.engine.devices import (
     device_count,
     padded,
     replicate,
-    shard_batch,
 )
 from hapjax.engine.kernels import unflatten
 from hapjax.errors import HapjaxError
@@ -199,9 +198,7 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         cid = ids[lo:lo + chunk]
         n = len(cid)
         pad = np.concatenate([cid, np.full(size - n, cid[-1])]) if n < size else cid
-        p, keys = broadcast_params(params, len(pad)), trial_keys(seed, pad, setting)
-        if mesh is not None:
-            p, keys = shard_batch((p, keys), mesh)
+        p, keys = broadcast_params(params, len(pad), mesh), trial_keys(seed, pad, setting, mesh)
         res = cache.run_batch(tab, scn, p, keys, config, trace, kernel, mesh)   # loads a kept executable
         res = jax.tree_util.tree_map(lambda x, n=n: np.asarray(x)[:n], res)
         check_finite_maps(res, config, cid)

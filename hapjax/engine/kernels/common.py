@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from hapjax.engine.rng import fold_in_data, raw_key_data, trial_normals
 from hapjax.model import perception as per
@@ -41,10 +42,12 @@ def flat_index(xyz, shape):
 
 
 def unflatten(idx, shape):
+    """(..., 3) voxel coordinates of flat indices; NumPy in, NumPy out (a host-side caller
+    compiles nothing), else jnp."""
     z = idx % shape[2]
     y = (idx // shape[2]) % shape[1]
     x = idx // (shape[1] * shape[2])
-    return jnp.stack([x, y, z], axis=-1)
+    return (np if isinstance(idx, np.ndarray) else jnp).stack([x, y, z], axis=-1)
 
 
 def offsets_sq(shape):

@@ -20,7 +20,7 @@ def _xy(a):
 
 
 def _material_label(scenario, i: int, names) -> str:
-    m = int(scenario.task[i])
+    m = int(np.asarray(scenario.task)[i])     # NumPy: indexing a device array compiles
     return f"M{m + 1}" + (f" {names[m]}" if names is not None and m < len(names) else "")
 
 
@@ -33,14 +33,14 @@ def material_handles(scenario, names=None) -> list:
 def plot_benchmark(ax, scenario, title=None):
     """Ground truth (task material a blue, every other voxel sand) with the benchmark voxels B marked."""
     m = np.asarray(scenario.materials)
-    a = int(scenario.task[0])
+    a = int(np.asarray(scenario.task)[0])
     img = (_xy(m == a)).astype(float)
     ax.imshow(img.T, origin="lower", cmap=ListedColormap(MATERIAL_COLOURS[::-1]), vmin=0, vmax=1,
               interpolation="nearest")
     b = _xy(np.asarray(scenario.benchmark))
     bx, by = np.nonzero(b)
     ax.scatter(bx, by, s=6, c="k", marker="s", linewidths=0, label="benchmark B")
-    sx, sy = int(scenario.start[0]), int(scenario.start[1])
+    sx, sy = (int(v) for v in np.asarray(scenario.start)[:2])
     ax.scatter([sx], [sy], s=50, marker="*", c="red", label="start $v_0$", zorder=3)
     ax.set_xlabel("x (cm)")
     ax.set_ylabel("y (cm)")
