@@ -8,8 +8,9 @@ Exploration (touches per second, Scenario II, `nearest`, the paper's stop rule b
 - ``fast``: the windowed kernel with a proved argmax (the engine's default);
 - ``fast/Ndev``: the same under `shard_map` over all N devices, when more than one is visible
   (e.g. ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` on a 2-core CPU);
-- ``explore/NAME``: reading NAME through `simulate` as `hapjax explore` runs it (any reading but
-  `nearest`/`prior` lands on the generic kernel: its default chunk, every device, the trace kept).
+- ``explore/NAME``: reading NAME through `simulate` as `hapjax explore` runs it (the window
+  kernel for the cell-wise readings it runs, `readings.CELLS`, else the generic kernel: that
+  kernel's default chunk, every device, the trace kept).
 Perception (classified samples per second, 5 samples a trial, λ = 0.5): a plain vectorised NumPy
 classifier, `classify.classify_batch` on pre-built keys, and the whole study driver
 `confusion.confusion_counts` (keys, classify, count on device), at each chunk size.
@@ -519,7 +520,8 @@ def bench_markdown(rows: list[dict], command: str) -> str:
         f"Written by `{command}` on {m['timestamp'][:10]} ({m['timestamp']}). Every row is a median of "
         f"{m['repeats']} interleaved repeats in this one run; compile is cold (`lower().compile()`, "
         "tracing included, persistent cache off). An `explore/NAME` row runs `simulate` as "
-        "`hapjax explore` does (the generic kernel, its default chunk as batch, every device, the "
+        "`hapjax explore` does (the kernel it lands on: the window kernel for the cell-wise readings "
+        "it runs, else the generic kernel; that kernel's default chunk as batch, every device, the "
         "trace kept); its compile is the first call's time beyond the median.", "",
         f"Machine: {cpu}, {m['cpus']} CPUs, load average {m['load_avg_1min']} at the end; "
         f"jax {m['jax']} ({m['backend']}, {m['devices']} device{'s' if m['devices'] != 1 else ''}).", "",
@@ -602,15 +604,18 @@ def plot(rows: list[dict], path: Path) -> None:
 
     studies = [s for s in ("explore", "perception") if any(r["study"] == s for r in rows)]
     fig, axes = plt.subplots(1, len(studies), figsize=(5.5 * len(studies), 4), squeeze=False)
+    colours = plt.get_cmap("tab20").colors          # more kernels than the default ten colours
+    markers = "osD^vP*Xh<>p"
     for ax, s in zip(axes[0], studies):
         rs = [r for r in rows if r["study"] == s]
-        for k in dict.fromkeys(r["kernel"] for r in rs):
+        for i, k in enumerate(dict.fromkeys(r["kernel"] for r in rs)):
             kr = sorted((r for r in rs if r["kernel"] == k), key=lambda r: r["batch"])
             if k in ("numpy", "dense"):
                 ax.axhline(kr[0]["per_s"], ls="--", lw=1, color="grey" if k == "numpy" else "tab:red",
                            label=f"{k} ({kr[0]['per_s']:,.0f}/s)")
             else:
-                ax.plot([r["batch"] for r in kr], [r["per_s"] for r in kr], "o-", label=k)
+                ax.plot([r["batch"] for r in kr], [r["per_s"] for r in kr], "-", marker=markers[i % len(markers)],
+                        color=colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20], label=k)
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel("batch (trials per compiled call)" if s == "explore" else "chunk (trials)")
