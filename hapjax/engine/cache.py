@@ -33,6 +33,8 @@ from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
+from hapjax.engine.devices import shard_batch
+
 #: Bump when the file layout changes: older files then miss and are rewritten.
 FORMAT = "hapjax-executable/1"
 OFF = ("off", "0", "none", "false", "no")
@@ -212,8 +214,9 @@ def _compile_fresh(lowered):
     """`lowered.compile()` by XLA in this process, never read from JAX's persistent compilation
     cache. An executable that JAX loaded from its cache and that is serialized again loses kernels:
     on jax/jaxlib 0.10.2 XLA:CPU a third process that loads it fails at its first device-to-host
-    copy ("NOT_FOUND: Function iota_subtract_fusion not found"). Compiled afresh, it loads in any
-    process (tests/test_cache.py). JAX's cache is left as it was: on, at the same folder."""
+    copy ("NOT_FOUND: Function broadcast_add_fusion.1 not found", or another fusion's name).
+    Compiled afresh, it loads in any process (tests/test_cache.py replays the three processes).
+    JAX's cache is left as it was: on, at the same folder."""
     import jax
     from jax.experimental.compilation_cache import compilation_cache as jax_cache
 
@@ -308,12 +311,6 @@ def _jitted(name: str, mesh=None):
     raise KeyError(name)
 
 
-def _sharded(tree, mesh):
-    from hapjax.engine.devices import shard_batch
-
-    return tree if mesh is None else shard_batch(tree, mesh)
-
-
 def trial_keys(seed: int, trial_ids, setting: int = 0, mesh=None):
     """`hapjax.engine.kernels.trial_keys`, its executable kept like the kernel's; with `mesh`,
     split over it along the batch (`devices.shard_batch`)."""
@@ -323,12 +320,12 @@ def trial_keys(seed: int, trial_ids, setting: int = 0, mesh=None):
 
     ids = np.asarray(trial_ids)
     if folder() is None or ids.size == 0 or ids.min() < 0 or ids.max() >= 2**32:
-        return _sharded(kernels.trial_keys(seed, trial_ids, setting), mesh)
+        return shard_batch(kernels.trial_keys(seed, trial_ids, setting), mesh)
     ids = ids.astype(np.uint32)
     seed, setting = int(seed), int(setting)
     c = _compiled("hapjax.engine.kernels.trial_keys", _jitted("trial_keys", mesh), (ids,),
                   dict(seed=seed, setting=setting, mesh=mesh), (seed, ids, setting))
-    return _sharded(kernels.trial_keys(seed, ids, setting), mesh) if c is None else c(ids)
+    return shard_batch(kernels.trial_keys(seed, ids, setting), mesh) if c is None else c(ids)
 
 
 def broadcast_params(params, n: int, mesh=None):
@@ -337,7 +334,7 @@ def broadcast_params(params, n: int, mesh=None):
     from hapjax.engine import kernels
 
     if folder() is None:
-        return _sharded(kernels.broadcast_params(params, n), mesh)
+        return shard_batch(kernels.broadcast_params(params, n), mesh)
     c = _compiled("hapjax.engine.kernels.broadcast_params", _jitted("broadcast_params", mesh), (params,),
                   dict(n=int(n), mesh=mesh), (params, int(n)))
-    return _sharded(kernels.broadcast_params(params, n), mesh) if c is None else c(params)
+    return shard_batch(kernels.broadcast_params(params, n), mesh) if c is None else c(params)

@@ -39,7 +39,9 @@ def batch_mesh(n_devices: int | None = None):
 
 
 def shard_batch(tree, mesh):
-    """`tree`'s leaves, split along their leading axis over the mesh."""
+    """`tree`'s leaves, split along their leading axis over the mesh (None: `tree` as it is)."""
+    if mesh is None:
+        return tree
     import jax
     from jax.sharding import NamedSharding
     from jax.sharding import PartitionSpec as P
@@ -48,7 +50,9 @@ def shard_batch(tree, mesh):
 
 
 def replicate(tree, mesh):
-    """`tree`'s leaves, a copy on every device of the mesh."""
+    """`tree`'s leaves, a copy on every device of the mesh (None: `tree` as it is)."""
+    if mesh is None:
+        return tree
     import jax
     from jax.sharding import NamedSharding
     from jax.sharding import PartitionSpec as P

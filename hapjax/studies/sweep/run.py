@@ -38,15 +38,9 @@ class Executor:
         self.plan = plan
         # one device: no mesh, as `simulate` runs it, so that the two share compiled kernels
         self.mesh = batch_mesh(plan.n_devices) if plan.n_devices > 1 else None
-        self.table = self._replicate(plan.table)
+        self.table = replicate(plan.table, self.mesh)
         # `Scenario.name` is static pytree data: blank it so same-shape scenarios share a compile
-        self.scenarios = [self._replicate(dataclasses.replace(s, name="")) for s in plan.scenarios]
-
-    def _replicate(self, tree):
-        return tree if self.mesh is None else replicate(tree, self.mesh)
-
-    def _shard(self, tree):
-        return tree if self.mesh is None else shard_batch(tree, self.mesh)
+        self.scenarios = [replicate(dataclasses.replace(s, name=""), self.mesh) for s in plan.scenarios]
 
     def items(self, i: int):
         """Setting, material and trial of every item of chunk i, padded to the device shape."""
@@ -74,7 +68,7 @@ class Executor:
         sc, reading, tie, policy = p.groups[g].key
         params = ExploreParams(**{f: jnp.asarray(p.values[f][sid]) for f in EXPLORE_FIELDS})
         keys = _keys2(p.spec.seed, stream_index(p.spec.streams, sid), t)
-        params, keys = self._shard((params, keys))
+        params, keys = shard_batch((params, keys), self.mesh)
         config = ExploreConfig(reading, tie=tie, horizon=p.horizon, policy=policy)
         res = cache.run_batch(self.table, self.scenarios[sc], params, keys, config=config, mesh=self.mesh)
         check_finite_maps(jax.tree_util.tree_map(lambda x: np.asarray(x)[:n], res), config, t[:n])
@@ -93,7 +87,7 @@ class Executor:
         noise = jnp.asarray(p.values["noise"][sid])
         mats = jnp.asarray(m, jnp.int32)
         keys = _keys3(p.spec.seed, stream_index(p.spec.streams, sid), m, t)
-        mats, noise, keys = self._shard((mats, noise, keys))
+        mats, noise, keys = shard_batch((mats, noise, keys), self.mesh)
         dec = classify.classify_batch(self.table, mats, noise, keys, p.n_samples)
         return {"decided": np.asarray(dec, np.int32)[:n]}
 
