@@ -353,9 +353,10 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
         float64: S is then the engine's S wherever float32 and float64 round Ω to the same point.
 
     Returns:
-      (gaps, best): for touch j = 1 … l − 1, gaps[j − 1] = max_v score(v) − score(v_j), with the
-      maps after touches 0 … j − 1 (≥ 0; 0 where v_j is a maximum), and best[j − 1] the flat
-      index of the lowest-index maximum.
+      (gaps, best, s_pair): for touch j = 1 … l − 1, gaps[j − 1] = max_v score(v) − score(v_j),
+      with the maps after touches 0 … j − 1 (≥ 0; 0 where v_j is a maximum), best[j − 1] the
+      flat index of the lowest-index maximum, and s_pair[j − 1] the saliency S of v_j and of that
+      maximum.
     """
     materials = np.asarray(materials)
     shape = materials.shape
@@ -382,7 +383,7 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
     Om = np.full(V, 0.5)
     owner = np.full(V, -1, np.int64)
     mind = np.full(V, np.iinfo(np.int64).max)
-    gaps, best = [], []
+    gaps, best, s_pair = [], [], []
     for j, v in enumerate(flat):
         if j >= 1:
             d2 = np.sum((xyz - xyz[flat[j - 1]]) ** 2, axis=-1)
@@ -390,6 +391,7 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
             sc = LI_of_d2[d2] + LU + log_density(S, aS, bS)
             gaps.append(float(sc.max() - sc[v]))
             best.append(argmax_first(sc))
+            s_pair.append((S[v], S[best[-1]]))
         e, c = samples[j]
         loglik[v] += (-0.5 * ((e - t["mu_E"]) / t["sigma_E"]) ** 2 - np.log(t["sigma_E"])
                       - 0.5 * ((c - t["mu_C"]) / t["sigma_C"]) ** 2 - np.log(t["sigma_C"]))
@@ -403,4 +405,4 @@ def replay_gaps(table_arrays, materials, task, path, samples, params=None, fill=
         d2v = np.sum((xyz - xyz[v]) ** 2, axis=-1)
         closer = d2v < mind                  # strict: equidistant keeps the earlier visit
         owner, mind = np.where(closer, v, owner), np.where(closer, d2v, mind)
-    return np.array(gaps), np.array(best, np.int64)
+    return np.array(gaps), np.array(best, np.int64), np.array(s_pair).reshape(-1, 2)

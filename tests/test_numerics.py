@@ -55,6 +55,19 @@ def table():
     return default_table()
 
 
+#: float32's absolute error of S near 1 (a Sobel sum of 16 units of weight, a square root and a
+#: division by 16): a few ulps of 1 (SPEC "Numerics", S near 1)
+S_ULPS = 4 * 2.0**-24
+
+
+def s_near_one(s_pair, params) -> float:
+    """What float32 may cost log P(S|O) at the two voxels' S near 1: |b_S − 1|·δ/(1 − S) each
+    (1 − S no smaller than the clip's 10⁻⁶), negligible unless S is within some 10⁻⁵ of 1 and
+    b_S is far from 1."""
+    room = np.maximum(1.0 - np.asarray(s_pair, np.float64), 1e-6)
+    return float(abs(float(params.beta_S_b) - 1.0) * np.sum(S_ULPS / room))
+
+
 def off_argmax(table, run, params, fill):
     """(touches checked, [(trial, touch, gap, voxel, float64 argmax)] beyond TOL) of a traced run."""
     sc = run.scenario
@@ -64,10 +77,11 @@ def off_argmax(table, run, params, fill):
     for i in range(len(run.l)):
         l = int(run.l[i])
         samples = np.stack([run.e[i, :l], run.c[i, :l]], axis=-1).astype(np.float64)
-        gaps, best = R.replay_gaps(table.as_numpy(), m, task, run.path[i, :l], samples, params, fill,
-                                     omega_grid=True)
+        gaps, best, s_pair = R.replay_gaps(table.as_numpy(), m, task, run.path[i, :l], samples, params, fill,
+                                             omega_grid=True)
         n += len(gaps)
-        for j in np.flatnonzero(gaps > TOL):
+        allow = np.array([s_near_one(sp, params) for sp in s_pair])
+        for j in np.flatnonzero(gaps > TOL + allow):
             bad.append((i, int(j) + 1, float(gaps[j]), tuple(run.path[i, j + 1].tolist()),
                         tuple(int(q) for q in np.unravel_index(best[j], m.shape))))
     return n, bad
