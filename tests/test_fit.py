@@ -365,11 +365,14 @@ def test_reproduce_takes_params(tmp_path, capsys, monkeypatch):
     assert "explore --params" in err and err.count("\n") == 1
 
 
-def test_the_second_seed_file_is_the_fit_on_another_seed():
-    """studies/table2_fit_seed1.yaml: table2_fit.yaml's sub-studies it names, exactly, on another
-    seed (so REPORT.md's comparison of the two seeds compares the same fit)."""
+@pytest.mark.parametrize("other", ["table2_fit_seed1.yaml", "table2_fit_decay_seed1.yaml"])
+def test_the_second_seed_file_is_the_fit_on_another_seed(other):
+    """studies/table2_fit_seed1.yaml and table2_fit_decay_seed1.yaml: table2_fit.yaml's
+    sub-studies each names, exactly, on another seed (so REPORT.md's comparison of the two seeds
+    compares the same fit), in a folder whose name ends in the seed (REPORT's label)."""
     first = yaml.safe_load((REPO / "studies" / "table2_fit.yaml").read_text())
-    second = yaml.safe_load((REPO / "studies" / "table2_fit_seed1.yaml").read_text())
+    second = yaml.safe_load((REPO / "studies" / other).read_text())
+    assert second["out"].endswith(f"_seed{second['seed']}")
     assert second["seed"] != first["seed"] and second["out"] != first["out"]
     assert {k: v for k, v in second.items() if k not in ("seed", "out", "name", "studies")} == \
         {k: v for k, v in first.items() if k not in ("seed", "out", "name", "studies")}
