@@ -30,12 +30,15 @@ def padded(n: int, n_devices: int) -> int:
 
 
 def batch_mesh(n_devices: int | None = None):
-    """A one-axis ('batch',) mesh over the first `n_devices` local devices (default: all)."""
+    """A one-axis ('batch',) mesh over the first `n_devices` local devices (default: all); None
+    for one device, where a run takes no mesh (`simulate` and a sweep then run the same program:
+    a one-device mesh would be another)."""
     import jax
     from jax.sharding import Mesh
 
     devs = jax.local_devices()
-    return Mesh(np.array(devs[:n_devices] if n_devices else devs), ("batch",))
+    devs = devs[:n_devices] if n_devices else devs
+    return Mesh(np.array(devs), ("batch",)) if len(devs) > 1 else None
 
 
 def shard_batch(tree, mesh):

@@ -192,8 +192,8 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
         bar = tqdm(total=trials, unit="trial", desc=f"explore {sc.name}", leave=False)
     # every call has one shape (the last chunk padded), a multiple of the device count
     size = padded(min(chunk, trials), n_dev)
-    mesh = batch_mesh(n_dev) if n_dev > 1 else None
-    tab, scn = (table, sc_kernel) if mesh is None else replicate((table, sc_kernel), mesh)
+    mesh = batch_mesh(n_dev)
+    tab, scn = replicate((table, sc_kernel), mesh)
     for lo in range(0, trials, chunk):
         cid = ids[lo:lo + chunk]
         n = len(cid)

@@ -36,8 +36,7 @@ class Executor:
 
     def __init__(self, plan: Plan):
         self.plan = plan
-        # one device: no mesh, as `simulate` runs it, so that the two share compiled kernels
-        self.mesh = batch_mesh(plan.n_devices) if plan.n_devices > 1 else None
+        self.mesh = batch_mesh(plan.n_devices)     # None on one device, as in `simulate`
         self.table = replicate(plan.table, self.mesh)
         # `Scenario.name` is static pytree data: blank it so same-shape scenarios share a compile
         self.scenarios = [replicate(dataclasses.replace(s, name=""), self.mesh) for s in plan.scenarios]
