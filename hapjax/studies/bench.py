@@ -615,7 +615,7 @@ def plot(rows: list[dict], path: Path) -> None:
                            label=f"{k} ({kr[0]['per_s']:,.0f}/s)")
             else:
                 ax.plot([r["batch"] for r in kr], [r["per_s"] for r in kr], "-", marker=markers[i % len(markers)],
-                        color=colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20], label=k)
+                        color=colours[(2 * i + (i >= 10)) % 20], label=k)   # dark shades, then light
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel("batch (trials per compiled call)" if s == "explore" else "chunk (trials)")
