@@ -41,7 +41,9 @@ if not _XLA_CACHE:
     _XLA_CACHE = os.environ["HAPJAX_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
     atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
 jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+# every program, however small (the small ones — keys, folds, one-op helpers — are compiled again in
+# every module and in both workers: some 2,400 compiles a run)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -143,6 +143,7 @@ def test_replay_tells_the_policies_apart(runs, table, scenarios):
     assert any(ref_replay(table, scenarios["I"], run, i, salient_neighbour_ref)[1] for i in range(run.n))
 
 
+@pytest.mark.slow   # the default run replays the policy against its NumPy version (above)
 def test_my_policy_generic_equals_dense(runs):
     assert_same_trials(runs("III", MY, trials=2), runs("III", MY, kernel="dense", trials=2), 2, "III/my")
 

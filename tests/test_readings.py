@@ -63,9 +63,9 @@ def runs(table, scenarios):
 
 # ---------------------------------------------------------------- kernels agree
 #: the kernels-agree check for every reading runs under -m slow; the default run keeps a reading
-#: with the face rule and the user reading of a file (each reading's replay against its NumPy
-#: reference below runs by default)
-AGREE = [r if r in ("nearest-face", KNN3) else pytest.param(r, marks=pytest.mark.slow) for r in NEW]
+#: with the face rule (each reading's replay against its NumPy reference below runs by default,
+#: the user reading of a file's included)
+AGREE = [r if r == "nearest-face" else pytest.param(r, marks=pytest.mark.slow) for r in NEW]
 
 
 @pytest.mark.parametrize("reading", AGREE)
@@ -78,15 +78,19 @@ def test_generic_equals_dense(runs, reading):
     assert_same_trials(fast, dense, 2, f"III/{reading}")
 
 
-@pytest.mark.parametrize("policy", POLICIES)
+# the default run keeps the oracle's (each policy's rule is checked by default below)
+@pytest.mark.parametrize("policy", [p if p == "edge-oracle" else pytest.param(p, marks=pytest.mark.slow)
+                                    for p in POLICIES])
 def test_policies_generic_equals_dense(runs, policy):
     fast, dense = runs("I", policy=policy), runs("I", policy=policy, kernel="dense", trials=2)
     assert_same_trials(fast, dense, 2, f"I/{policy}")
 
 
-@pytest.mark.parametrize("reading,tie", [("nearest", "first"), pytest.param("prior", "random", marks=pytest.mark.slow),
-                                         pytest.param("nearest", "random", marks=pytest.mark.slow),
-                                         pytest.param("prior", "first", marks=pytest.mark.slow)])
+# under -m slow: by default the window kernel meets the dense kernel (test_explore) and the generic
+# kernel meets the dense kernel (nearest-face above)
+@pytest.mark.slow
+@pytest.mark.parametrize("reading,tie", [("nearest", "first"), ("prior", "random"), ("nearest", "random"),
+                                         ("prior", "first")])
 def test_generic_kernel_gives_the_window_kernels_trials(runs, reading, tie):
     """The window kernel's two readings run on the generic kernel give its trials bit for bit."""
     for name in ("I", "II", "III"):

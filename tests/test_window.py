@@ -64,9 +64,12 @@ def _same(a, b, what):
         np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)), err_msg=f"{what}: {f}")
 
 
-@pytest.mark.parametrize("fill,tie", [("nearest", "first"), ("prior", "random"),
-                                      pytest.param("nearest", "random", marks=pytest.mark.slow),
-                                      pytest.param("prior", "first", marks=pytest.mark.slow)])
+# under -m slow: the default run keeps the window kernel against the incremental one where the
+# paper's scenarios do not reach (a 3-D grid, tiny windows), and against the dense kernel on the
+# paper's scenarios (test_explore)
+@pytest.mark.slow
+@pytest.mark.parametrize("fill,tie", [("nearest", "first"), ("prior", "random"), ("nearest", "random"),
+                                      ("prior", "first")])
 def test_window_equals_incremental(table, scenarios, fill, tie):
     """Every scenario: the windowed kernel's traces are the incremental kernel's, touch for touch."""
     cfg = ExploreConfig(fill=fill, tie=tie, horizon=H)
