@@ -77,7 +77,8 @@ def test_explore_csv_is_deterministic(quick):
     from hapjax.studies.simulate import simulate
 
     out, cfg, _ = quick
-    again = simulate("I", cfg.explore_trials, fill="nearest", seed=cfg.seed, chunk=cfg.chunk)
+    # with the trace, as reproduce runs it: the quick run's compiled kernel, not one more
+    again = simulate("I", cfg.explore_trials, fill="nearest", seed=cfg.seed, chunk=cfg.chunk, trace=True)
     assert again.trials_csv() == (out / "explore/nearest/I/trials.csv").read_text()
 
 

@@ -93,6 +93,9 @@ def run(args):
     checks.materials_file(args.materials)
     checks.scenario_file(args.scenario)
     checks.out_folder(args.out)
+    from hapjax.io.plots import worker
+
+    figures = worker.start(2)        # before JAX is imported: matplotlib's import beside JAX's
     from hapjax.model.materials import load_table
     from hapjax.model.scenarios import load_entry
     from hapjax.model.settings import PARAMS
@@ -155,12 +158,12 @@ def run(args):
                 params={k: float(v) for k, v in vars(run_.params).items()}, params_file=args.params)
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
     counts = run_.visit_counts()
-    from hapjax.io.plots.explore import figure_path, figure_scenarios
-
-    figure_scenarios([sc], out / "scenario.png", counts=[counts], fill_label=f"({label}, {run_.n} trials)",
-                     names=table.names, trials=run_.n)
-    figure_path(sc, run_.path[0], run_.l[0], out / "path_trial0.png",
-                title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
+    plain, plots = worker.plain_scenario(sc), "hapjax.io.plots.explore"
+    figures.draw(plots, "figure_scenarios", [plain], out / "scenario.png", counts=[counts],
+                 fill_label=f"({label}, {run_.n} trials)", names=table.names, trials=run_.n)
+    figures.draw(plots, "figure_path", plain, run_.path[0], run_.l[0], out / "path_trial0.png",
+                 title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
+    figures.wait()
     s = summ
     print(f"scenario {sc.name} ({label}), {run_.n} trials: l = {s['l']['mean']:.1f} ± {s['l']['std']:.1f}, "
           f"Γ = {s['gamma']['mean']:.2f} ± {s['gamma']['std']:.2f}, Γ/l = {s['gamma_per_l']['mean']:.3f} "
