@@ -603,7 +603,8 @@ def plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     studies = [s for s in ("explore", "perception") if any(r["study"] == s for r in rows)]
-    fig, axes = plt.subplots(1, len(studies), figsize=(5.5 * len(studies), 4), squeeze=False)
+    # each panel's legend to its right, off the points (a kernel's single batch sits mid-panel)
+    fig, axes = plt.subplots(1, len(studies), figsize=(8 * len(studies), 4), squeeze=False)
     colours = plt.get_cmap("tab20").colors          # more kernels than the default ten colours
     markers = "osD^vP*Xh<>p"
     for ax, s in zip(axes[0], studies):
@@ -623,7 +624,7 @@ def plot(rows: list[dict], path: Path) -> None:
         title = f"exploration, Scenario {rs[0]['scenario']}, {rs[0]['fill']}" if s == "explore" else "perception, 5 samples, λ=0.5"
         ax.set_title(title, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1), borderaxespad=0)
     m = rows[0]
     fig.suptitle(f"hapjax bench — {m['processor']}, {m['cpus']} CPUs, jax {m['jax']} ({m['backend']}), "
                  f"median of {m['repeats']}", fontsize=9)
