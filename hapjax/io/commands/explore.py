@@ -139,6 +139,12 @@ def run(args):
     claim_folder(out, "explore", settings, OWNED, force=args.force)
     for name in OWNED:          # explore cannot resume: a rerun replaces every file of the last one
         (out / name).unlink(missing_ok=True)
+    counts = run_.visit_counts()      # the figures first: helpers draw them while the data is written
+    plain, plots = worker.plain_scenario(sc), "hapjax.io.plots.explore"
+    figures.draw(plots, "figure_scenarios", [plain], out / "scenario.png", counts=[counts],
+                 fill_label=f"({label}, {run_.n} trials)", names=table.names, trials=run_.n)
+    figures.draw(plots, "figure_path", plain, run_.path[0], run_.l[0], out / "path_trial0.png",
+                 title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
     _write(out / "trials.csv", run_.trials_csv())
     if args.trace:
         _write(out / "trace.csv", run_.trace_csv())
@@ -157,12 +163,6 @@ def run(args):
                 u_sigma=float(params.u_sigma),
                 params={k: float(v) for k, v in vars(run_.params).items()}, params_file=args.params)
     _write(out / "summary.json", json.dumps(summ, indent=2) + "\n")
-    counts = run_.visit_counts()
-    plain, plots = worker.plain_scenario(sc), "hapjax.io.plots.explore"
-    figures.draw(plots, "figure_scenarios", [plain], out / "scenario.png", counts=[counts],
-                 fill_label=f"({label}, {run_.n} trials)", names=table.names, trials=run_.n)
-    figures.draw(plots, "figure_path", plain, run_.path[0], run_.l[0], out / "path_trial0.png",
-                 title=f"Scenario {sc.name}, trial 0 ({label})", names=table.names)
     figures.wait()
     s = summ
     print(f"scenario {sc.name} ({label}), {run_.n} trials: l = {s['l']['mean']:.1f} ± {s['l']['std']:.1f}, "
