@@ -45,6 +45,9 @@ SCRIPT = textwrap.dedent(r"""
         bad.wait()
     except HapjaxError as e:
         print("ERROR", e)
+    import os
+    os.environ["HAPJAX_FIGURE_PROCESSES"] = "0"
+    assert isinstance(worker.start(2), worker._InProcess)     # told to draw here, JAX or not
 """)
 
 
@@ -58,8 +61,6 @@ def test_helpers_draw_the_bytes_drawn_in_process_and_report_failures(tmp_path):
     assert len(err) == 1 and "drawing a figure failed" in err[0] and "missing" in err[0], r.stdout
 
 
-def test_with_jax_imported_figures_are_drawn_in_process(monkeypatch):
+def test_with_jax_imported_figures_are_drawn_in_process():
     assert "jax" in sys.modules                      # conftest imports it
-    assert isinstance(worker.start(2), worker._InProcess)
-    monkeypatch.setenv("HAPJAX_FIGURE_PROCESSES", "0")
     assert isinstance(worker.start(2), worker._InProcess)
