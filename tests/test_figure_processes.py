@@ -39,6 +39,11 @@ SCRIPT = textwrap.dedent(r"""
     draw(figures, out / "helpers")
     assert "jax" not in sys.modules
     draw(worker._InProcess(), out / "here")
+    spare = worker.start(2)                  # one figure for two helpers: the other one ends too
+    (out / "spare").mkdir()
+    spare.draw("hapjax.io.plots.explore", "figure_path", sc, path, 10, out / "spare" / "p.png", title="t")
+    spare.wait()
+    assert all(not p.is_alive() for p, _ in spare._procs)
     bad = worker.start(1)
     bad.draw("hapjax.io.plots.explore", "figure_path", sc, path, 10, out / "missing" / "p.png")
     try:
@@ -54,6 +59,7 @@ SCRIPT = textwrap.dedent(r"""
 def test_helpers_draw_the_bytes_drawn_in_process_and_report_failures(tmp_path):
     r = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+    assert (tmp_path / "spare" / "p.png").read_bytes() == (tmp_path / "here" / "p.png").read_bytes()
     for name in ("s.png", "p.png"):
         a, b = (tmp_path / "helpers" / name).read_bytes(), (tmp_path / "here" / name).read_bytes()
         assert len(a) > 1000 and a == b, name

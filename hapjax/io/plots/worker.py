@@ -1,16 +1,16 @@
 """Figures drawn by helper processes started before JAX is imported.
 
 `hapjax explore` spends about as long importing JAX and running its trials as it then spends
-importing matplotlib and drawing its two figures. `Figures.start(n)` forks `n` processes while
-the command has not imported JAX yet (forking a process that runs XLA's threads is unsafe): each
+importing matplotlib and drawing its two figures. `start(n)` forks `n` processes while the
+command has not imported JAX yet (forking a process that runs XLA's threads is unsafe): each
 imports matplotlib and the plotting module at once, beside JAX's import in the command, and then
-draws the figures it is handed, each in its own process, so that the figures are drawn side by
-side. Where no process can be forked — JAX already imported (the Python API, the tests), no
-`fork` on the platform, or HAPJAX_FIGURE_PROCESSES=0 — `start` returns an object that draws in the
-calling process instead, the same calls and the same bytes.
+draws the one figure it is handed, so that the figures are drawn side by side. Where no process
+can be forked — JAX already imported (the Python API, the tests), no `fork` on the platform, or
+HAPJAX_FIGURE_PROCESSES=0 — `start` returns an object that draws in the calling process instead,
+the same calls and the same bytes.
 
 What is handed over is plain NumPy and text (the figures need nothing of JAX). `wait` returns once
-every figure is written, and raises the first error a helper met, with its traceback's last line.
+every figure is written, and raises the first error a helper met (its type and message).
 """
 
 from __future__ import annotations
@@ -38,27 +38,26 @@ def plain_scenario(sc):
 
 
 def _serve(conn, modules) -> None:
-    """A helper: import what drawing needs, then draw each job it is sent until told to stop."""
+    """A helper: import what drawing needs, then draw the one job it is sent (None: nothing)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the command answers an interrupt, and ends us
     try:
         for m in modules:
             importlib.import_module(m)
-    except Exception:                    # reported with the first job
+    except Exception:                    # reported with the job, which imports them again
         pass
-    while True:
-        try:
-            job = conn.recv()
-        except EOFError:                 # the command has gone
-            return
-        if job is None:
-            return
-        try:
-            _call(*job)
-            conn.send(None)
-        except BaseException as e:       # noqa: BLE001 - any failure goes back to the command
-            conn.send(f"{type(e).__name__}: {e}")
+    try:
+        job = conn.recv()
+    except EOFError:                     # the command has gone
+        return
+    if job is None:
+        return
+    try:
+        _call(*job)
+        conn.send(None)
+    except BaseException as e:           # noqa: BLE001 - any failure goes back to the command
+        conn.send(f"{type(e).__name__}: {e}")
 
 
 class _InProcess:
@@ -92,11 +91,9 @@ class _Helpers:
                 msg = f"the figure process ended (exit code {proc.exitcode})"
             if msg is not None:
                 errors.append(msg)
+        for _, conn in self._free:       # a helper no figure was left for: nothing to draw
+            conn.send(None)
         for proc, conn in self._procs:
-            try:
-                conn.send(None)
-            except OSError:
-                pass
             conn.close()
             proc.join(timeout=5)
         self._busy, self._free = [], []
