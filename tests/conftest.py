@@ -3,9 +3,11 @@
 `HAPJAX_TEST_COMPILES=1 python -m pytest ...` also prints, at the end, the tests that spent the
 most time tracing, lowering and compiling (JAX's own compile events), and how many XLA compiles
 each ran: where the suite's time goes. `HAPJAX_TEST_COMPILES=FILE` also appends a line per test
-to FILE as it finishes (wall, trace, lower, compile seconds, compiles, test).
+to FILE as it finishes (wall, trace, lower, compile seconds, compiles, test), and to FILE.programs
+a line per XLA program compiled or loaded (its name and seconds) and per persistent-cache miss.
 """
 import atexit
+import logging
 import os
 import shutil
 import tempfile
@@ -67,8 +69,28 @@ def _listener(event, duration, **_):
             c["n"] += 1
 
 
+class _ProgramLog(logging.Handler):
+    """Each XLA program's compile (or persistent-cache load) with its name and seconds, and the
+    cache's misses, under the test that ran them: FILE.programs, one line each."""
+
+    def __init__(self, path):
+        super().__init__(logging.DEBUG)
+        self.path = path
+
+    def emit(self, record):
+        msg = record.getMessage()
+        if msg.startswith(("Finished XLA compilation", "PERSISTENT COMPILATION CACHE MISS")):
+            with open(self.path, "a") as f:
+                f.write(f"{_CURRENT[0]}\t{msg[:160]}\n")
+
+
 if os.environ.get("HAPJAX_TEST_COMPILES"):
     jax.monitoring.register_event_duration_secs_listener(_listener)
+    if os.environ["HAPJAX_TEST_COMPILES"] not in ("1", "yes", "true"):
+        for name in ("jax._src.dispatch", "jax._src.compiler"):
+            lg = logging.getLogger(name)
+            lg.setLevel(logging.DEBUG)
+            lg.addHandler(_ProgramLog(os.environ["HAPJAX_TEST_COMPILES"] + ".programs"))
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_protocol(item, nextitem):

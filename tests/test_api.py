@@ -14,29 +14,30 @@ from hapjax.errors import HapjaxError
 from hapjax.io.cli import main
 
 ROOT = Path(hapjax.__file__).resolve().parent
-SETS = {"noise": [0, 0.5], "max_touches": [6]}
+SETS = {"noise": [0, 0.5], "max_touches": [12]}
 
 
 @pytest.fixture(scope="module")
 def res(tmp_path_factory):
-    return hapjax.sweep("explore", 3, SETS, scenarios=["I"], out=tmp_path_factory.mktemp("api") / "s")
+    # chunks of 4 trials, 12 touches, on two devices: the compiled kernel of the studies' tests
+    return hapjax.sweep("explore", 4, SETS, scenarios=["I"], chunk=4, out=tmp_path_factory.mktemp("api") / "s")
 
 
 def test_sweep_returns_frames(res):
     df = res.frame()
     assert len(df) == 2 and list(df["noise"]) == [0.0, 0.5]
     assert {"gamma_per_l_mean", "gamma_per_l_lo", "l_hi", "covered_rate"} <= set(df.columns)
-    assert (df["l_lo"] >= 0).all() and (df["l_hi"] <= 6).all() and (df["gamma_per_l_lo"] >= 0).all()
+    assert (df["l_lo"] >= 0).all() and (df["l_hi"] <= 12).all() and (df["gamma_per_l_lo"] >= 0).all()
     tr = res.frame(trials=True)
-    assert len(tr) == 6 and list(tr.columns[:3]) == ["setting", "noise", "max_touches"]
+    assert len(tr) == 8 and list(tr.columns[:3]) == ["setting", "noise", "max_touches"]
     assert sorted(set(tr["setting"])) == [0, 1]
     assert (res.out / "line.png").exists()
-    assert "2 settings × 3 trials" in repr(res)
+    assert "2 settings × 4 trials" in repr(res)
 
 
 def test_the_same_trials_give_the_same_interval_everywhere(res, tmp_path):
     """simulate's summary.json numbers and the sweep's results.csv row of the same trials."""
-    run = hapjax.simulate("I", 3, noise=0.0, max_touches=6, seed=0, setting=0)
+    run = hapjax.simulate("I", 4, noise=0.0, max_touches=12, seed=0, setting=0)
     s = run.summary()
     row = res.frame().iloc[0]
     for q in ("l", "gamma", "gamma_per_l"):
@@ -44,7 +45,7 @@ def test_the_same_trials_give_the_same_interval_everywhere(res, tmp_path):
     assert s["covered_ci95"] == pytest.approx([row["covered_lo"], row["covered_hi"]])
     df = run.to_frame()
     assert list(df.columns) == ["scenario", "trial", "l", "gamma", "gamma_per_l", "covered"]
-    assert len(df) == 3 and df["l"].tolist() == run.l.tolist() and df["covered"].dtype == bool
+    assert len(df) == 4 and df["l"].tolist() == run.l.tolist() and df["covered"].dtype == bool
 
 
 @pytest.mark.parametrize("kw, needle", [
@@ -89,9 +90,9 @@ def test_layers_point_one_way():
 
 def test_summary_json_intervals_respect_ranges(tmp_path, capsys):
     out = tmp_path / "e"
-    # test_fit's explore settings (Scenario I, 2 trials, 8 touches): one compile for both
-    assert main(["explore", "--scenario", "I", "--trials", "2", "--max-touches", "8", "--quiet",
+    # test_explore's CLI settings (4 trials, 40 touches): one compile for both
+    assert main(["explore", "--scenario", "I", "--trials", "4", "--max-touches", "40", "--quiet",
                  "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert 0 <= s["l"]["ci95"][0] <= s["l"]["mean"] <= s["l"]["ci95"][1] <= 8
+    assert 0 <= s["l"]["ci95"][0] <= s["l"]["mean"] <= s["l"]["ci95"][1] <= 40
     assert np.all(np.asarray(s["gamma_per_l"]["ci95"]) >= 0)

@@ -15,7 +15,7 @@ import pytest
 import reference as R
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_window import _run_jit, _same
+from test_window import _run, _same
 
 from hapjax.engine import kernels as ex
 from hapjax.engine.kernels import cells
@@ -117,7 +117,7 @@ def test_tiny_windows_on_a_3d_grid(name):
     params = ex.broadcast_params(ExploreParams(max_touches=H), n)
     params = params.replace(beta_U_a=f32(np.linspace(0.6, 6.0, n)), beta_U_b=f32(np.linspace(1.0, 3.0, n)),
                                  u_sigma=f32(np.linspace(0.4, 4.0, n)))
-    w = _run_jit(table, sc, params, keys, cfg, "fast", (1, 2))
-    _same(w, _run_jit(table, sc, params, keys, cfg, "dense", None), f"3-D/{name}")
+    w = _run(table, sc, keys, cfg, "fast", radii=(1, 2), params=params)
+    _same(w, _run(table, sc, keys, cfg, "dense", params=params), f"3-D/{name}")
     passed = np.asarray(w.n_full).sum(axis=0)
     assert passed[0] > 0 and passed[1] > 0, passed          # both wider levels are exercised

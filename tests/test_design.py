@@ -157,30 +157,18 @@ def test_study_file_design_key(tmp_path, capsys):
     assert rc == 2 and "exclude each other" in err and not (tmp_path / "q").exists()
 
 
-def test_scattered_design_compiles_once_per_static_group(tmp_path, monkeypatch):
-    import functools
-
-    import jax
+def test_scattered_design_compiles_once_per_static_group(tmp_path):
     import numpy as np
 
     from hapjax.engine import kernels as explore
 
-    traces = []
-    inner = explore.run_batch.__wrapped__
-
-    @functools.wraps(inner)
-    def counted(*a, **k):
-        traces.append(1)
-        return inner(*a, **k)
-
-    monkeypatch.setattr(explore, "run_batch",
-                        jax.jit(counted, static_argnames=("config", "trace", "kernel", "mesh")))
+    explore.run_batch.clear_cache()       # then one entry per trace of the kernel
     rng = np.random.default_rng(0)
     rows = [(float(a), float(b), 12) for a, b in zip(rng.uniform(0, 1, 20), rng.uniform(4.5, 18, 20))]
     spec = sweep.make_spec("explore", 1, design=(["noise", "beta", "max_touches"], rows),
                            scenarios=["I", "II"])
     assert spec.design is not None
-    out = sweep.run_sweep(spec, tmp_path / "s", chunk=16, quiet=True)
-    assert len(traces) == 1          # two same-shape scenario groups, every value traced
+    out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)   # the other sweeps' batch shape
+    assert explore.run_batch._cache_size() == 1   # two same-shape scenario groups, every value traced
     res = list(csv.DictReader(open(out / "results.csv")))
     assert len(res) == 40 and float(res[21]["beta"]) == pytest.approx(rows[1][1])

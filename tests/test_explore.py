@@ -302,8 +302,8 @@ N_STAT = 64
 @pytest.fixture(scope="module")
 def paper_runs(table, scenarios):
     """64 trials per scenario with the paper's settings (default reading, 100 touches)."""
-    # chunk 8: the compiled batch is shared with test_chunk_size_invariance
-    return {n: simulate(scenarios[n], N_STAT, table=table, fill="nearest", max_touches=100, chunk=8,
+    # chunk 32 on two devices: the compiled kernel of test_reproduce's quick run
+    return {n: simulate(scenarios[n], N_STAT, table=table, fill="nearest", max_touches=100, chunk=32,
                         trace=True) for n in NAMES}
 
 

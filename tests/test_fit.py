@@ -199,11 +199,11 @@ def test_short_real_fit_runs_resumes_and_its_best_is_a_parameter_file(tmp_path, 
 def test_explore_takes_params_and_set(tmp_path):
     p = tmp_path / "best.yaml"
     p.write_text(params_file.dump_params({"reading": "prior", "beta_S_b": 2.5, "max_touches": 30, "u_sigma": 2.0}))
-    assert main(["explore", "--scenario", "I", "--trials", "2", "--params", str(p), "--set", "beta_U_a=3.5",
-                 "--max-touches", "8", "--fill", "nearest", "--out", str(tmp_path / "e"), "--quiet"]) == 0
+    assert main(["explore", "--scenario", "I", "--trials", "4", "--params", str(p), "--set", "beta_U_a=3.5",
+                 "--max-touches", "40", "--fill", "nearest", "--out", str(tmp_path / "e"), "--quiet"]) == 0
     summ = json.loads((tmp_path / "e" / "summary.json").read_text())
     assert summ["params"]["beta_S_b"] == 2.5 and summ["params"]["beta_U_a"] == 3.5     # file, then --set
-    assert summ["max_touches"] == 8 and summ["reading"] == "nearest"                    # flags win
+    assert summ["max_touches"] == 40 and summ["reading"] == "nearest"                    # flags win
     assert summ["u_sigma"] == 2.0 and summ["params_file"] == str(p)
 
 

@@ -87,7 +87,7 @@ def test_atomic_file_leaves_the_old_file_on_error(tmp_path):
 
 def test_explore_into_another_runs_folder(tmp_path, capsys):
     out = tmp_path / "e"
-    base = ["explore", "--trials", "2", "--max-touches", "8", "--quiet", "--out", str(out)]   # test_fit's
+    base = ["explore", "--trials", "4", "--max-touches", "40", "--quiet", "--out", str(out)]   # test_fit's
     rc, _, err = cli(base + ["--scenario", "II", "--trace"], capsys)
     assert rc == 0, err
     assert (out / "trace.csv").exists()
@@ -98,7 +98,7 @@ def test_explore_into_another_runs_folder(tmp_path, capsys):
     assert not (out / "trace.csv").exists()         # nothing of the Scenario II run is left
     assert json.loads((out / "summary.json").read_text())["scenario"] == "I"
     summ = json.loads((out / "summary.json").read_text())
-    assert 0 <= summ["l"]["ci95"][0] <= summ["l"]["ci95"][1] <= 8
+    assert 0 <= summ["l"]["ci95"][0] <= summ["l"]["ci95"][1] <= 40
     assert summ["gamma_per_l"]["ci95"][0] >= 0 and 0 <= summ["covered_ci95"][0] <= summ["covered_ci95"][1] <= 1
 
 

@@ -282,7 +282,8 @@ def test_cli_reading_and_policy_and_fill_alias(tmp_path, capsys):
     assert main(["explore", "--scenario", "I", "--trials", "2", "--fill", "prior", "--reading", "nearest",
                  "--out", str(tmp_path / "x")]) == 2
     assert "disagree" in capsys.readouterr().err
-    assert hapjax.simulate("I", 2, fill="prior", max_touches=6).config.reading == "prior"
+    # 4 trials, 12 touches, two devices: test_study's compiled 'prior' kernel
+    assert hapjax.simulate("I", 4, fill="prior", max_touches=12).config.reading == "prior"
 
 
 @pytest.mark.slow  # a sweep that compiles per reading and policy (test_streams sweeps a reading's σ by default)

@@ -29,7 +29,8 @@ def _trials(folder, setting):
 def _sweep(tmp_path, name, sets, streams="common", study="explore", trials=3):
     spec = make_spec(study, trials, sets, scenarios=["I"] if study == "explore" else None,
                      outputs=["results", "trials"], streams=streams)
-    return run_sweep(spec, tmp_path / name, quiet=True, n_devices=1)
+    # explore in chunks of 3 on one device: test_sweep.test_fewer_devices_than_local's kernel
+    return run_sweep(spec, tmp_path / name, quiet=True, n_devices=1, chunk=3 if study == "explore" else None)
 
 
 def test_stream_index():
@@ -50,8 +51,8 @@ def test_a_setting_gives_the_same_trials_wherever_it_sits(tmp_path):
     assert _trials(second, 0) != _trials(second, 1)          # the parameters still matter
     prov = json.loads((first / "provenance.json").read_text())
     assert KEY_RULE["explore", "common"] in json.dumps(prov)
-    # and it is the trials `simulate` gives with the same parameters and seed (six: the same shape)
-    run = simulate("I", 6, noise=0.5, max_touches=12, n_devices=1)
+    # and it is the trials `simulate` gives with the same parameters and seed (in chunks of 3: the same shape)
+    run = simulate("I", 6, noise=0.5, max_touches=12, n_devices=1, chunk=3)
     assert [int(x[1]) for x in _trials(first, 0)] == run.l[:3].tolist()
 
 
@@ -86,7 +87,7 @@ def test_confusion_sweep_setting_is_independent_of_its_position(tmp_path):
 
 
 def test_cli_streams_flag(tmp_path, capsys):
-    rc = main(["sweep", "--study", "explore", "--trials", "2", "--set", "max_touches=5", "--streams",
+    rc = main(["sweep", "--study", "explore", "--trials", "4", "--set", "max_touches=12", "--streams",
                "independent", "--quiet", "--out", str(tmp_path / "s")])
     assert rc == 0, capsys.readouterr().err
     assert "streams: independent" in (tmp_path / "s" / "config.yaml").read_text()

@@ -1,7 +1,6 @@
 """hapjax.studies.sweep and `hapjax sweep`: parsing, validation, keys, one compile, invariance, resume."""
 
 import csv
-import functools
 import json
 import math
 import os
@@ -212,24 +211,17 @@ def test_wilson():
 
 # ------------------------------------------------------------------ one compile, invariance
 
-def test_hundred_value_sweep_compiles_once(tmp_path, monkeypatch):
-    traces = []
-    inner = explore.run_batch.__wrapped__
-
-    @functools.wraps(inner)
-    def counted(*a, **k):
-        traces.append(1)
-        return inner(*a, **k)
-
-    monkeypatch.setattr(explore, "run_batch",
-                        jax.jit(counted, static_argnames=("config", "trace", "kernel", "mesh")))
+def test_hundred_value_sweep_compiles_once(tmp_path):
+    # the kernel's own jit cache, emptied: the sweep adds one entry per trace (its program is
+    # loaded from the session's XLA cache, where the other small sweeps left it)
+    explore.run_batch.clear_cache()
     # two scenarios of the same shape: two groups, still one compile
     spec = sweep.make_spec("explore", 1, [("noise", "0:1:100"), ("max_touches", "12")],
                            scenarios=["I", "II"])
-    plan = sweep.plan_sweep(spec, chunk=16)
-    assert plan.n_settings == 200 and len(plan.groups) == 2 and len(plan.chunks) == 14
-    out = sweep.run_sweep(spec, tmp_path / "s", chunk=16, quiet=True)
-    assert len(traces) == 1
+    # chunks of 4: the batch shape (and compiled kernel) of the other small sweeps
+    plan = sweep.plan_sweep(spec, chunk=4)
+    assert plan.n_settings == 200 and len(plan.groups) == 2 and len(plan.chunks) == 50
+    out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)
     assert explore.run_batch._cache_size() == 1
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert len(rows) == 200 and rows[99]["noise"] == "1.0" and rows[100]["scenario"] == "II"

@@ -28,7 +28,8 @@ from hapjax.model.params import ExploreParams
 from hapjax.model.scenarios import builtin_scenarios, make_scenario
 
 H = 40
-B = 8
+B = 4       # trials per batch: with H, the batch shape of test_explore's runs (one compiled fast kernel)
+B3D = 8     # trials on the 3-D grid
 
 
 @pytest.fixture(scope="module")
@@ -42,16 +43,18 @@ def scenarios(table):
 
 
 def _run(table, sc, keys, config, kernel, radii=None, params=None):
-    """Traces of a batch (default parameters unless given: one compile per config either way)."""
+    """Traces of a batch (default parameters unless given: one compile per config either way).
+    Without `radii`, the jitted `run_batch` itself, so that a batch of test_explore's shape and
+    config loads its compiled kernel."""
     if params is None:
         params = ex.broadcast_params(ExploreParams(max_touches=H), keys.shape[0])
-    return _run_jit(table, sc, params, keys, config, kernel, radii)
-
-
-@partial(jax.jit, static_argnames=("config", "kernel", "radii"))
-def _run_jit(table, sc, params, keys, config, kernel, radii):
     if radii is None:
         return ex.run_batch(table, sc, params, keys, config, True, kernel)
+    return _window_jit(table, sc, params, keys, config, radii)
+
+
+@partial(jax.jit, static_argnames=("config", "radii"))
+def _window_jit(table, sc, params, keys, config, radii):
     return ex.trials_window(table, sc, params, keys, config, True, radii=radii)
 
 
@@ -158,8 +161,8 @@ def test_window_on_a_3d_grid(table, fill):
     m = np.where(x + 0.5 * y + 0.8 * z < 8.5, 7, 9)          # silicone | wood, a slanted plane
     sc = make_scenario(m, (4, 1, 2), (7, 9), name="w3d")
     cfg = ExploreConfig(fill=fill, horizon=30)
-    keys = ex.trial_keys(11, np.arange(B))
-    params = ex.broadcast_params(ExploreParams(max_touches=30), B)
+    keys = ex.trial_keys(11, np.arange(B3D))
+    params = ex.broadcast_params(ExploreParams(max_touches=30), B3D)
     w = _run(table, sc, keys, cfg, "fast", params=params)
     _same(w, _run(table, sc, keys, cfg, "dense", params=params), f"3-D/{fill}")
     assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
