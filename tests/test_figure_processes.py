@@ -43,7 +43,7 @@ SCRIPT = textwrap.dedent(r"""
     (out / "spare").mkdir()
     spare.draw("hapjax.io.plots.explore", "figure_path", sc, path, 10, out / "spare" / "p.png", title="t")
     spare.wait()
-    assert all(not p.is_alive() for p, _ in spare._procs)
+    assert not spare._proc.is_alive()        # and it waited for the helper it forked
     bad = worker.start(1)
     bad.draw("hapjax.io.plots.explore", "figure_path", sc, path, 10, out / "missing" / "p.png")
     try:

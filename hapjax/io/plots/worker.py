@@ -1,10 +1,11 @@
 """Figures drawn by helper processes started before JAX is imported.
 
 `hapjax explore` spends about as long importing JAX and running its trials as it then spends
-importing matplotlib and drawing its two figures. `start(n)` forks `n` processes while the
-command has not imported JAX yet (forking a process that runs XLA's threads is unsafe): each
-imports matplotlib and the plotting module at once, beside JAX's import in the command, and then
-draws the one figure it is handed, so that the figures are drawn side by side. Where no process
+importing matplotlib and drawing its two figures. `start(n)` forks one process while the command
+has not imported JAX yet (forking a process that runs XLA's threads is unsafe): it imports
+matplotlib and the plotting module at once, beside JAX's import in the command, then forks the
+other `n - 1` helpers (they inherit the imports), and each draws the one figure it is handed, so
+that the figures are drawn side by side. Where no process
 can be forked — JAX already imported (the Python API, the tests), no `fork` on the platform, or
 HAPJAX_FIGURE_PROCESSES=0 — `start` returns an object that draws in the calling process instead,
 the same calls and the same bytes.
@@ -37,16 +38,8 @@ def plain_scenario(sc):
                                                   for k in ("materials", "start", "task", "benchmark")})
 
 
-def _serve(conn, modules) -> None:
-    """A helper: import what drawing needs, then draw the one job it is sent (None: nothing)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the command answers an interrupt, and ends us
-    try:
-        for m in modules:
-            importlib.import_module(m)
-    except Exception:                    # reported with the job, which imports them again
-        pass
+def _draw_one(conn) -> None:
+    """Draw the one job sent on `conn` (None: nothing) and answer None or the error."""
     try:
         job = conn.recv()
     except EOFError:                     # the command has gone
@@ -60,6 +53,39 @@ def _serve(conn, modules) -> None:
         conn.send(f"{type(e).__name__}: {e}")
 
 
+def _serve(conns, modules) -> None:
+    """The helper the command forked: import what drawing needs, then fork one more helper per
+    further pipe (it inherits the imports instead of paying for them again: on a machine of a few
+    cores that import would compete with the command's own), and draw this pipe's job."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the command answers an interrupt, and ends us
+    try:
+        for m in modules:
+            importlib.import_module(m)
+    except Exception:                    # reported with the job, which imports them again
+        pass
+    children, mine = [], [conns[0]]
+    for i, conn in enumerate(conns[1:], 1):
+        try:
+            pid = os.fork()
+        except OSError:                  # no process to be had: this one draws that job too
+            mine.append(conn)
+            continue
+        if pid == 0:                     # the new helper: its own pipe only
+            for j, other in enumerate(conns):
+                if j != i:
+                    other.close()
+            _draw_one(conn)
+            os._exit(0)
+        children.append(pid)
+        conn.close()
+    for conn in mine:
+        _draw_one(conn)
+    for pid in children:
+        os.waitpid(pid, 0)
+
+
 class _InProcess:
     """Draws at once in this process (no helper could be started)."""
 
@@ -71,31 +97,31 @@ class _InProcess:
 
 
 class _Helpers:
-    def __init__(self, procs):
-        self._procs, self._free, self._busy = procs, list(procs), []
+    def __init__(self, proc, conns):
+        self._proc, self._conns, self._free, self._busy = proc, conns, list(conns), []
 
     def draw(self, module: str, name: str, *args, **kwargs) -> None:
         if not self._free:               # more figures than helpers: draw this one here
             _call(module, name, args, kwargs)
             return
-        proc, conn = self._free.pop(0)
+        conn = self._free.pop(0)
         conn.send((module, name, args, kwargs))
-        self._busy.append((proc, conn))
+        self._busy.append(conn)
 
     def wait(self) -> None:
         errors = []
-        for proc, conn in self._busy:
+        for conn in self._busy:
             try:
                 msg = conn.recv()
             except EOFError:
-                msg = f"the figure process ended (exit code {proc.exitcode})"
+                msg = "the figure process ended before it answered"
             if msg is not None:
                 errors.append(msg)
-        for _, conn in self._free:       # a helper no figure was left for: nothing to draw
+        for conn in self._free:          # a helper no figure was left for: nothing to draw
             conn.send(None)
-        for proc, conn in self._procs:
+        for conn in self._conns:
             conn.close()
-            proc.join(timeout=5)
+        self._proc.join(timeout=5)       # it waits for the helpers it forked
         self._busy, self._free = [], []
         if errors:
             raise HapjaxError(f"drawing a figure failed: {errors[0]}")
@@ -111,17 +137,15 @@ def start(n: int, modules=("matplotlib", "hapjax.io.plots.explore")):
         ctx = mp.get_context("fork")
     except ValueError:
         return _InProcess()
-    procs = []
+    pipes = [ctx.Pipe() for _ in range(n)]
+    proc = ctx.Process(target=_serve, args=([theirs for _, theirs in pipes], tuple(modules)), daemon=True)
     try:
-        for _ in range(n):
-            mine, theirs = ctx.Pipe()
-            p = ctx.Process(target=_serve, args=(theirs, tuple(modules)), daemon=True)
-            p.start()
-            theirs.close()
-            procs.append((p, mine))
+        proc.start()
     except OSError:                      # no process to be had: draw here
-        for p, c in procs:
-            c.close()
-            p.terminate()
+        for mine, theirs in pipes:
+            mine.close()
+            theirs.close()
         return _InProcess()
-    return _Helpers(procs)
+    for _, theirs in pipes:
+        theirs.close()
+    return _Helpers(proc, [mine for mine, _ in pipes])
