@@ -24,16 +24,19 @@ def _panel(ax, sc: str, runs: dict, colour: dict) -> None:
     """One scenario: every evaluated configuration of each fit, its best, the paper's trials."""
     from hapjax.studies.simulate import PAPER_MEANS, paper_table2
 
-    for lab, (rows, best) in runs.items():
+    for lab, (rows, _best) in runs.items():
         l = np.array([float(r[f"{sc}_l"]) for r in rows])
         g = np.array([float(r[f"{sc}_gamma_per_l"]) for r in rows])
         ax.scatter(l, g, s=10, alpha=0.4, color=colour[lab], lw=0, label=f"{_short(lab)}: evaluated")
-        ax.scatter([float(best[f"{sc}_l"])], [float(best[f"{sc}_gamma_per_l"])], s=140, marker="*",
-                   color=colour[lab], edgecolor="k", lw=0.8, zorder=5, label=f"{_short(lab)}: best fit")
+    for lab, (_rows, best) in runs.items():    # above every cloud, each star on a white halo
+        xy = [float(best[f"{sc}_l"])], [float(best[f"{sc}_gamma_per_l"])]
+        ax.scatter(*xy, s=420, marker="*", color="white", lw=0, zorder=5)
+        ax.scatter(*xy, s=180, marker="*", color=colour[lab], edgecolor="k", lw=0.9, zorder=6,
+                   label=f"{_short(lab)}: best fit")
     p = paper_table2()[sc]
-    ax.scatter(p["l"], p["gamma_per_l"], s=30, marker="x", color="k", zorder=6, label="paper, 10 trials")
+    ax.scatter(p["l"], p["gamma_per_l"], s=30, marker="x", color="k", zorder=7, label="paper, 10 trials")
     ax.scatter([PAPER_MEANS[sc]["l"]], [PAPER_MEANS[sc]["gamma_per_l"]], s=90, marker="P", color="k",
-               zorder=6, label="paper, mean")
+               zorder=7, label="paper, mean")
     ax.set_xlabel("mean l (touches)")
     ax.set_ylabel("mean Γ/l (cm; log above 0.1)")
     ax.set_yscale("symlog", linthresh=0.1, linscale=0.5)
