@@ -7,9 +7,14 @@ The check runs in a fresh interpreter without JAX (the test process has imported
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
+
+import pytest
 
 from hapjax.io.plots import worker
 
@@ -70,3 +75,49 @@ def test_helpers_draw_the_bytes_drawn_in_process_and_report_failures(tmp_path):
 def test_with_jax_imported_figures_are_drawn_in_process():
     assert "jax" in sys.modules                      # conftest imports it
     assert isinstance(worker.start(2), worker._InProcess)
+
+
+KILLED = textwrap.dedent(r"""
+    import time
+    from hapjax.io.plots import worker
+
+    figures = worker.start(2)
+    pid = figures._proc.pid
+    kids = []
+    for _ in range(400):      # the first helper forks the second once matplotlib is imported
+        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
+        if kids:
+            break
+        time.sleep(0.05)
+    print(pid, *kids, flush=True)
+    time.sleep(120)           # killed here, before any figure was sent
+""")
+
+
+def _ended(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"    # a zombie has ended
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.exists(f"/proc/{os.getpid()}/task/{os.getpid()}/children"),
+                    reason="needs Linux's /proc/PID/task/PID/children")
+def test_a_killed_command_leaves_no_helper_waiting():
+    """SIGKILL of the command (no figure sent, no clean-up run): both helpers see the end of
+    their pipe and exit, instead of waiting for a figure for ever."""
+    p = subprocess.Popen([sys.executable, "-c", KILLED], stdout=subprocess.PIPE, text=True)
+    try:
+        pids = [int(x) for x in p.stdout.readline().split()]
+    finally:
+        p.kill()
+        p.wait()
+    assert len(pids) == 2, pids
+    deadline = time.monotonic() + 20
+    while not all(_ended(q) for q in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = [q for q in pids if not _ended(q)]
+    for q in left:
+        os.kill(q, signal.SIGKILL)
+    assert left == []

@@ -53,13 +53,17 @@ def _draw_one(conn) -> None:
         conn.send(f"{type(e).__name__}: {e}")
 
 
-def _serve(conns, modules) -> None:
+def _serve(conns, modules, theirs=()) -> None:
     """The helper the command forked: import what drawing needs, then fork one more helper per
     further pipe (it inherits the imports instead of paying for them again: on a machine of a few
-    cores that import would compete with the command's own), and draw this pipe's job."""
+    cores that import would compete with the command's own), and draw this pipe's job.
+    `theirs`: the command's ends of the pipes, which the fork copied here: closed at once, so
+    that a command that is killed leaves its helpers an end of file, not a wait forever."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the command answers an interrupt, and ends us
+    for c in theirs:
+        c.close()
     try:
         for m in modules:
             importlib.import_module(m)
@@ -73,11 +77,13 @@ def _serve(conns, modules) -> None:
             mine.append(conn)
             continue
         if pid == 0:                     # the new helper: its own pipe only
-            for j, other in enumerate(conns):
-                if j != i:
-                    other.close()
-            _draw_one(conn)
-            os._exit(0)
+            try:
+                for j, other in enumerate(conns):
+                    if j != i:
+                        other.close()
+                _draw_one(conn)
+            finally:
+                os._exit(0)
         children.append(pid)
         conn.close()
     for conn in mine:
@@ -138,7 +144,8 @@ def start(n: int, modules=("matplotlib", "hapjax.io.plots.explore")):
     except ValueError:
         return _InProcess()
     pipes = [ctx.Pipe() for _ in range(n)]
-    proc = ctx.Process(target=_serve, args=([theirs for _, theirs in pipes], tuple(modules)), daemon=True)
+    proc = ctx.Process(target=_serve, args=([theirs for _, theirs in pipes], tuple(modules),
+                                            [mine for mine, _ in pipes]), daemon=True)
     try:
         proc.start()
     except OSError:                      # no process to be had: draw here
