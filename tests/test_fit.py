@@ -365,9 +365,10 @@ def test_reproduce_takes_params(tmp_path, capsys, monkeypatch):
     assert "explore --params" in err and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("other", ["table2_fit_seed1.yaml", "table2_fit_decay_seed1.yaml"])
+@pytest.mark.parametrize("other", ["table2_fit_seed1.yaml", "table2_fit_decay_seed1.yaml",
+                                   "table2_fit_omega_knn3_seed1.yaml"])
 def test_the_second_seed_file_is_the_fit_on_another_seed(other):
-    """studies/table2_fit_seed1.yaml and table2_fit_decay_seed1.yaml: table2_fit.yaml's
+    """studies/table2_fit_seed1.yaml, table2_fit_decay_seed1.yaml, table2_fit_omega_knn3_seed1.yaml: table2_fit.yaml's
     sub-studies each names, exactly, on another seed (so REPORT.md's comparison of the two seeds
     compares the same fit), in a folder whose name ends in the seed (REPORT's label)."""
     first = yaml.safe_load((REPO / "studies" / "table2_fit.yaml").read_text())

@@ -1,0 +1,75 @@
+format: hapjax-study/1
+hapjax: 0.1.0
+name: table2_fit_omega_knn3_seed1
+studies:
+  decay-omega:
+    method: cmaes
+    optimizer: pycma 4.6.0 CMAEvolutionStrategy
+    parameters:
+      alpha: [1.001, 1.1]
+      beta: [1.8, 81.0]
+      beta_I_a: [0.1, 10.0]
+      beta_I_b: [0.25, 25.0]
+      beta_U_a: [0.4, 40.0]
+      beta_U_b: [0.1, 10.0]
+      beta_S_a: [0.3, 30.0]
+      beta_S_b: [0.1, 10.0]
+      stop_coverage: [0.3, 1.0]
+      u_sigma: [0.25, 5.0]
+    scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
+      beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear, u_sigma: log(x)}
+    fixed: {reading: decay-omega}
+    scenarios: [I, II, III]
+    trials: 64
+    population: 16
+    generations: 120
+    sigma0: 0.25
+    seed: 1
+    pycma_options:
+      seed: 2
+      popsize: 16
+      bounds: [0.0, 1.0]
+      maxiter: 120
+      tolflatfitness: 5
+    pycma_randn: numpy.random.default_rng(seed).standard_normal
+    streams: common
+    chunk: 512
+    materials: default
+    objective: sum over scenarios I-III of ((mean - paper mean) / (paper sd / sqrt(10)))^2 for l and gamma_per_l;
+      paper sd of gamma_per_l floored at 0.05
+    validation: {trials: 1000, seed: 2}
+  knn3:
+    method: cmaes
+    optimizer: pycma 4.6.0 CMAEvolutionStrategy
+    parameters:
+      alpha: [1.001, 1.1]
+      beta: [1.8, 81.0]
+      beta_I_a: [0.1, 10.0]
+      beta_I_b: [0.25, 25.0]
+      beta_U_a: [0.4, 40.0]
+      beta_U_b: [0.1, 10.0]
+      beta_S_a: [0.3, 30.0]
+      beta_S_b: [0.1, 10.0]
+      stop_coverage: [0.3, 1.0]
+    scales: {alpha: log(x - 1), beta: log(x - 1), beta_I_a: log(x), beta_I_b: log(x), beta_U_a: log(x),
+      beta_U_b: log(x), beta_S_a: log(x), beta_S_b: log(x), stop_coverage: linear}
+    fixed: {reading: 'examples/my_reading.py:knn3'}
+    scenarios: [I, II, III]
+    trials: 64
+    population: 16
+    generations: 120
+    sigma0: 0.25
+    seed: 1
+    pycma_options:
+      seed: 2
+      popsize: 16
+      bounds: [0.0, 1.0]
+      maxiter: 120
+      tolflatfitness: 5
+    pycma_randn: numpy.random.default_rng(seed).standard_normal
+    streams: common
+    chunk: 512
+    materials: default
+    objective: sum over scenarios I-III of ((mean - paper mean) / (paper sd / sqrt(10)))^2 for l and gamma_per_l;
+      paper sd of gamma_per_l floored at 0.05
+    validation: {trials: 1000, seed: 2}
