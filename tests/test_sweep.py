@@ -212,8 +212,8 @@ def test_wilson():
 # ------------------------------------------------------------------ one compile, invariance
 
 def test_hundred_value_sweep_compiles_once(tmp_path):
-    # the kernel's own jit cache, emptied: the sweep adds one entry per trace (its program is
-    # loaded from the session's XLA cache, where the other small sweeps left it)
+    # the kernel's own jit cache, emptied: the sweep adds one entry per trace (its program comes
+    # from the session's XLA cache when another small sweep of this shape compiled it first)
     explore.run_batch.clear_cache()
     # two scenarios of the same shape: two groups, still one compile
     spec = sweep.make_spec("explore", 1, [("noise", "0:1:100"), ("max_touches", "12")],

@@ -5,10 +5,9 @@ importing matplotlib and drawing its two figures. `start(n)` forks one process w
 has not imported JAX yet (forking a process that runs XLA's threads is unsafe): it imports
 matplotlib and the plotting module at once, beside JAX's import in the command, then forks the
 other `n - 1` helpers (they inherit the imports), and each draws the one figure it is handed, so
-that the figures are drawn side by side. Where no process
-can be forked — JAX already imported (the Python API, the tests), no `fork` on the platform, or
-HAPJAX_FIGURE_PROCESSES=0 — `start` returns an object that draws in the calling process instead,
-the same calls and the same bytes.
+that the figures are drawn side by side. Where no process can be forked — JAX already imported
+(the Python API, the tests), no `fork` on the platform, or HAPJAX_FIGURE_PROCESSES=0 — `start`
+returns an object that draws in the calling process instead, the same calls and the same bytes.
 
 What is handed over is plain NumPy and text (the figures need nothing of JAX). `wait` returns once
 every figure is written, and raises the first error a helper met (its type and message).
@@ -53,16 +52,16 @@ def _draw_one(conn) -> None:
         conn.send(f"{type(e).__name__}: {e}")
 
 
-def _serve(conns, modules, theirs=()) -> None:
+def _serve(conns, modules, command_ends=()) -> None:
     """The helper the command forked: import what drawing needs, then fork one more helper per
     further pipe (it inherits the imports instead of paying for them again: on a machine of a few
     cores that import would compete with the command's own), and draw this pipe's job.
-    `theirs`: the command's ends of the pipes, which the fork copied here: closed at once, so
-    that a command that is killed leaves its helpers an end of file, not a wait forever."""
+    `command_ends`: the command's ends of the pipes, which the fork copied here: closed at once,
+    so that a command that is killed leaves its helpers an end of file, not a wait for ever."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the command answers an interrupt, and ends us
-    for c in theirs:
+    for c in command_ends:
         c.close()
     try:
         for m in modules:
