@@ -182,6 +182,26 @@ def test_window_with_a_general_beta_S(table, scenarios):
     _same(w, _run(table, sc, keys, cfg, "incremental", params=params), "II, mixed P(S|O,T)")
 
 
+@pytest.mark.parametrize("reading,tie", [("nearest", "random"), ("nearest-decay", "first")])
+def test_slots_refilled_out_of_step_give_the_dense_trials(table, scenarios, reading, tie):
+    """7 trials through 3 slots (`window.trials_window`'s pool), each with parameters of its own
+    and a stop rule that ends it at a touch of its own (a horizon of 37, not a multiple of the
+    block): a slot takes the next trial's tables, key and touch index, so every trial is the one
+    the dense kernel runs on its own, touch for touch (random ties read the touch index)."""
+    n, h = 7, 37
+    cfg = ExploreConfig(reading, tie=tie, horizon=h)
+    keys = ex.trial_keys(5, np.arange(n))
+    f32 = partial(jnp.asarray, dtype=jnp.float32)
+    params = ex.broadcast_params(ExploreParams(max_touches=h), n).replace(
+        stop_coverage=f32(np.linspace(0.3, 0.95, n)), beta_U_a=f32(np.linspace(3.0, 5.0, n)),
+        beta=f32(np.linspace(6.0, 12.0, n)), u_sigma=f32(np.linspace(0.8, 2.0, n)))
+    sc = scenarios["I"]
+    w = ex.run_batch(table, sc, params, keys, cfg, True, "fast", None, 3)
+    l = np.asarray(w.l)
+    assert len(set(l.tolist())) > 2 and l.min() < h        # the slots refill out of step
+    _same(w, ex.run_batch(table, sc, params, keys, cfg, True, "dense"), f"{reading}, 3 slots")
+
+
 def test_flat_saliency_is_the_padded_saliency():
     """saliency_of_flat on a flattened haloed block is saliency_of_padded's interior, bit for bit
     (a batch of blocks, 2-D and 3-D)."""

@@ -141,9 +141,9 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
       seed, setting: key of trial t is fold_in(fold_in(key(seed), setting), t); setting 0 (the
         default) is the common stream every sweep setting draws (`hapjax.engine.streams`), so a
         run here gives the trials of any sweep setting with the same parameters and seed.
-      chunk: trials per compiled batch (default `default_chunk(config)`: 256 on the window
-        kernel, 4096 on the generic kernel, whose slots refill as trials stop, so that memory
-        follows its slots, not the chunk).
+      chunk: trials per compiled batch (default `default_chunk(config)`: 2048 on the window
+        kernel, 4096 on the generic kernel; both run them through slots that refill as trials
+        stop, so that memory follows the slots, not the chunk).
       trace: keep per-touch voxels and samples.
       kernel: 'fast' (windowed, proved argmax; default), 'incremental' or 'dense'
         (the reference); all give the same trials touch for touch.
@@ -218,10 +218,10 @@ def simulate(scenario: str | Scenario, trials: int = 10, *, table: MaterialTable
     return run
 
 
-#: Trials per compiled batch by default: the window kernel's batch steps all its trials at once;
-#: the generic kernel's runs them through `pool.SLOTS` slots per device, and a longer queue per
-#: call leaves fewer slots idle at its end (docs/performance.md).
-CHUNK = {"fast": 256, "generic": 4096}
+#: Trials per compiled batch by default: both kernels run them through slots per device
+#: (`window.SLOTS`, `pool.SLOTS`) that take the next trial when theirs stops, and a longer queue
+#: per call leaves fewer slots idle at its end (docs/performance.md).
+CHUNK = {"fast": 2048, "generic": 4096}
 
 
 def default_chunk(config: ExploreConfig, kernel: str = "fast") -> int:

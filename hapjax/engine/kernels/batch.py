@@ -43,8 +43,9 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
         slice of the batch, with its own window proofs and slots, no collectives per touch
         (left to the SPMD partitioner, the batch-level slot logic synchronises the devices at
         every touch). The other kernels are per-trial vmaps and are partitioned as they are.
-      slots: the generic kernel's trials stepped at once on each device (`pool.run_pool`; default
-        `pool.SLOTS`): a slot whose trial stopped takes the next. The other kernels ignore it.
+      slots: the fast and generic kernels' trials stepped at once on each device (`pool.run_pool`;
+        default `window.SLOTS`, `pool.SLOTS`): a slot whose trial stopped takes the next. The other
+        kernels ignore it.
     """
     if kernel not in KERNEL_NAMES:
         raise HapjaxError(f"kernel={kernel!r} is not allowed (allowed: {', '.join(KERNEL_NAMES)})")
@@ -54,7 +55,7 @@ def run_batch(table: MaterialTable, scenario: Scenario, params: ExploreParams, k
         # the ownership key would overflow int32: same trials, slower
         kernel = "incremental" if config.fast else "generic"
     if kernel in ("fast", "generic"):
-        fn = (partial(trials_window, table, scenario, config=config, trace=trace) if kernel == "fast" else
+        fn = (partial(trials_window, table, scenario, config=config, trace=trace, slots=slots) if kernel == "fast" else
               partial(trials_generic, table, scenario, config=config, trace=trace, slots=slots))
         if mesh is not None and mesh.size > 1:
             spec = jax.sharding.PartitionSpec(mesh.axis_names[0])

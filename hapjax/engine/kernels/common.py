@@ -142,26 +142,19 @@ def _finish(scenario, l, gamma, n_cov, ys, params, trace):
 BLOCK = 8
 
 
-def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None, block_start=None):
-    """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done.
+def _run_steps(step, init, horizon, trace):
+    """Run `step` for `horizon` touches in scan blocks of BLOCK, leaving early once done (the
+    incremental kernel's batch, every trial stepped to the slowest; the window and generic
+    kernels refill slots instead, `pool.run_pool`).
 
-    `state` is a dataclass pytree with fields `done`, `l`, `gamma`, `n_cov` (a kernel's carry).
-    `step(state, j)` gets the touch index j, or `(j, x_j)` with `block_inputs`: a function of a
-    block's touch indices (BLOCK,) returning per-touch inputs with a leading (BLOCK,) axis,
-    computed once per block. `block_start(state)`, if given, updates the state before each block.
+    `state` is a dataclass pytree with fields `done`, `l`, `gamma`, `n_cov` (a kernel's carry);
+    `step(state, j)` gets the touch index j.
 
-    Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon` (and the
-    final state with `return_state`).
+    Returns (l, gamma, n_cov, ys) with ys the per-touch outputs truncated to `horizon`.
     """
     n_blocks = -(-horizon // BLOCK)
     if trace:
-        def first_step():
-            j0 = jnp.int32(0)
-            x0 = j0 if block_inputs is None else (
-                j0, jax.tree_util.tree_map(lambda q: q[0], block_inputs(jnp.arange(BLOCK))))
-            return step(init, x0)[1]
-
-        y0 = jax.eval_shape(first_step)
+        y0 = jax.eval_shape(lambda: step(init, jnp.int32(0))[1])
         bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n_blocks * BLOCK,) + a.shape, a.dtype), y0)
     else:
         bufs = None
@@ -169,9 +162,7 @@ def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None
     def body(carry):
         s, b, bufs = carry
         js = b * BLOCK + jnp.arange(BLOCK)
-        if block_start is not None:
-            s = block_start(s)
-        s, ys = jax.lax.scan(step, s, js if block_inputs is None else (js, block_inputs(js)))
+        s, ys = jax.lax.scan(step, s, js)
         if trace:
             bufs = jax.tree_util.tree_map(
                 lambda buf, y: jax.lax.dynamic_update_slice_in_dim(buf, y, b * BLOCK, 0), bufs, ys)
@@ -183,8 +174,7 @@ def _run_steps(step, init, horizon, trace, return_state=False, block_inputs=None
 
     s, _, bufs = jax.lax.while_loop(cond, body, (init, jnp.int32(0), bufs))
     ys = jax.tree_util.tree_map(lambda a: a[:horizon], bufs) if trace else None
-    out = (s.l, s.gamma, s.n_cov, ys)
-    return (out, s) if return_state else out
+    return s.l, s.gamma, s.n_cov, ys
 
 
 def _materialize(x, pred):

@@ -1,6 +1,7 @@
 """A pool of slots that runs more trials than it holds: a slot takes the next trial when its own stops.
 
-A batch that steps every trial to its slowest one (`common._run_steps`) spends the steps after a
+Both the window kernel and the generic kernel run their trials through it. A batch that steps
+every trial to its slowest one (as `common._run_steps` does) spends the steps after a
 trial's stop on masked no-ops: under `nearest-decay` in Scenario II, half of them (l ≈ 50 of a
 horizon of 100 that some trial of a batch reaches). `run_pool` runs n trials through B ≤ n
 slots instead. Every BLOCK touches the slots whose trials stopped hand in their results and load
@@ -24,26 +25,40 @@ SLOTS = 32
 
 
 def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slots: int, horizon: int,
-             trace: bool = False):
+             trace: bool = False, block_start: Callable | None = None, block_inputs: Callable | None = None):
     """Run trials 0 … n−1 through `slots` slots, BLOCK touches between refills.
 
     Args:
       step: ``step(state, j, i) -> (state, y)``, one touch of every slot: `j` (B,) each slot's
         touch index within its trial, `i` () the pool's step count (unbatched, e.g. for
         `common._materialize`'s predicate). `y`: per slot `(v, ec, active)` with `trace`, else None.
+        With `block_inputs`, ``step(state, j, i, x)``, x that touch's slice of the block's inputs.
       load: ``load(state, tid, mask) -> state``: the slots where `mask` start trial `tid` (B,)
         (clipped to n − 1 elsewhere); the others keep their state.
       result: ``result(state) -> dict`` of (B,) arrays, a slot's trial results once it is done.
       init: the slots' state, (B,) leading axes, with a boolean field `done` true in every slot.
       horizon: touches a trial can make at most (the trace's length).
+      block_start: ``block_start(state) -> state``, after each refill, before the block's touches
+        (every slot's touch index is then a multiple of BLOCK).
+      block_inputs: ``block_inputs(state, j) -> x``, per-touch inputs of the block with a leading
+        (BLOCK,) axis, computed once per block after `block_start`.
 
     Returns:
       (dict of (n,) results, trace (v, ec, active) with (n, horizon) leading axes or None).
     """
     B = slots
     out0 = {k: jnp.zeros((n,) + a.shape[1:], a.dtype) for k, a in jax.eval_shape(result, init).items()}
+    def step_k(state, j, i, xs, k):
+        if block_inputs is None:
+            return step(state, j, i)
+        return step(state, j, i, jax.tree_util.tree_map(lambda q: q[k], xs))
+
+    def inputs(state, j):
+        return None if block_inputs is None else block_inputs(state, j)
+
     if trace:
-        y = jax.eval_shape(lambda s: step(s, jnp.zeros((B,), jnp.int32), jnp.int32(0))[1], init)
+        j0 = jnp.zeros((B,), jnp.int32)
+        y = jax.eval_shape(lambda s: step_k(s, j0, jnp.int32(0), inputs(s, j0), 0)[1], init)
         bufs = jax.tree_util.tree_map(lambda a: jnp.zeros((n, horizon) + a.shape[1:], a.dtype), y)
     else:
         bufs = None
@@ -65,10 +80,13 @@ def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slo
 
     def body(carry):
         state, tid, j, nxt, i, out, bufs = refill(carry)
+        if block_start is not None:
+            state = block_start(state)
+        xs = inputs(state, j)
 
         def one(c, k):
             state, = c
-            state, y = step(state, j + k, i + k)
+            state, y = step_k(state, j + k, i + k, xs, k)
             return (state,), y
 
         (state,), ys = jax.lax.scan(one, (state,), jnp.arange(BLOCK, dtype=jnp.int32))

@@ -47,7 +47,6 @@ from hapjax.engine.kernels.common import (
     TrialResult,
     _finish,
     _materialize,
-    _run_steps,
     _select,
     _touch_common,
     flat_index,
@@ -62,6 +61,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     WindowLevel,
     window_layout,
 )
+from hapjax.engine.kernels.pool import run_pool
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -93,7 +93,6 @@ class WindowTables:
     nU: jax.Array         # betaln of P(U|O)'s parameters (B,)
     LU_one: jax.Array     # log P(U|O) at U = 1, an unvisited voxel's (B,)
     S_sup: jax.Array      # sup log P(S|O,T) on [0, k/S_BINS] (B, S_BINS + 1)
-    S_b1: jax.Array       # P(S|O,T)'s b = 1 for the whole batch ()
 
 
 def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
@@ -111,14 +110,13 @@ def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
     LI_d2, LI_sup, LI_wins = jax.vmap(setup)(params, nI)
     qS = (params.beta_S_a, params.beta_S_b, nS)
     LU_one = tar.log_beta(jnp.float32(1.0), params.beta_U_a, params.beta_U_b, nU)
-    S_b1 = jnp.all(params.beta_S_b == 1.0)
     # the bound R̂ reads sup log P(S|O,T) on [0, Ŝ] from this table (`sup_bin`)
     S_sup = log_beta_sup(jnp.arange(S_BINS + 1, dtype=jnp.float32)[None, :] / S_BINS,
                          qS[0][:, None], qS[1][:, None], log_norm=qS[2][:, None])
     # the full-grid search reads LI_all by d²: through the constant `at` table inside its loop
     # XLA:CPU gathered by a chain of selects (747 µs a trial-touch on the paper's grid)
     return WindowTables(LI_d2=LI_d2, LI_all=LI_d2[:, lay.at_np], LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
-                        S_sup=S_sup, S_b1=S_b1)
+                        S_sup=S_sup)
 
 
 def log_S(x, q, S_b1):
@@ -187,10 +185,11 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
 # ============================================================================ stages
 
 def sense(table, scenario, params, keys, j, z, s: WindowState):
-    """Stage 1: sample at each trial's target, coverage and the stop rule.
+    """Stage 1: sample at each trial's target, coverage and the stop rule (j (B,): each trial's
+    touch index).
 
     Returns (state, ec (B, 2), ll (B, N), active (B,))."""
-    touch = jax.vmap(partial(_touch_common, table, scenario), in_axes=(0, 0, None, 0, 0, 0, 0, 0, 0, 0))
+    touch = jax.vmap(partial(_touch_common, table, scenario))
     ec, ll, l, gamma, n_cov, covered, done, active = touch(
         params, keys, j, s.target, s.l, s.gamma, s.done, s.n_cov, s.covered, z)
     return dataclasses.replace(s, l=l, gamma=gamma, n_cov=n_cov, covered=covered, done=done), ec, ll, active
@@ -329,17 +328,17 @@ def cell_lu(lay: WindowLayout, cx, voxels):
     return tar.log_beta(U, p.beta_U_a[:, None], p.beta_U_b[:, None], nU[:, None])
 
 
-def search_full_batch(lay: WindowLayout, j, q, keys, v, LIall, LUp, fill, cx=None):
+def search_full_batch(lay: WindowLayout, q, keys, j, v, LIall, LUp, fill, cx=None):
     """`search_full` of K trials. Under a cell-wise reading log P(U|O) over the grid is evaluated
     first, at batch level (`cell_lu`: inside the vmap its gathers fused into the entropy and ran
     as scalar code, 0.9–1.5 k touches/s with every touch on the full grid)."""
     K = v.shape[0]
     LU = None if cx is None else _materialize(
         cell_lu(lay, cx, jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (K, lay.V))), v[0] >= 0)
-    return jax.vmap(partial(search_full, lay, j))(q, keys, v, LIall, LUp, fill, LU)
+    return jax.vmap(partial(search_full, lay))(q, keys, j, v, LIall, LUp, fill, LU)
 
 
-def search_full(lay: WindowLayout, j, q, key, v, LIall, LUp, fill, LU=None):
+def search_full(lay: WindowLayout, q, key, j, v, LIall, LUp, fill, LU=None):
     """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`); `LU`
     the cell-wise reading's log P(U|O) over the grid (`search_full_batch`)."""
     shape = lay.shape
@@ -383,49 +382,48 @@ def cell_args(lay: WindowLayout, params, tables: WindowTables, s: WindowState):
     return (params, tables.nU, s.own, s.post_tv, s.U_tv, s.O_tv)
 
 
-def select(lay: WindowLayout, tables: WindowTables, params, keys, j, s: WindowState, S_hat):
-    """Stages 3–4: the next target of every trial, proved; returns (targets (B,), passed (B, levels))."""
+def select(lay: WindowLayout, tables: WindowTables, S_b1, params, keys, j, s: WindowState, S_hat):
+    """Stages 3–4: the next target of every trial, proved; returns (targets (B,), passed (B, levels)).
+    S_b1: P(S|O,T)'s b is 1 for every trial of the run (`log_S`)."""
     v = s.target
     with jax.named_scope("tile_bound"):
         R_hat = tile_bound(tables, s, S_hat)
     qS, cx = tables.qS, cell_args(lay, params, tables, s)
     with jax.named_scope("search_window"):
-        nxt, proved = search_window(lay, lay.levels[0], tables.S_b1, qS, v, tables.LI_wins[0],
+        nxt, proved = search_window(lay, lay.levels[0], S_b1, qS, v, tables.LI_wins[0],
                                     tables.LI_sup, s.LU, R_hat, s.fill, cx)
     bad = ~proved & ~s.done             # a stopped trial's next target is never touched
     passed = []
     with jax.named_scope("refine"):
-        nxt, bad, passed = _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad, cx)
+        nxt, bad, passed = _refine_levels(lay, tables, S_b1, keys, j, s, R_hat, nxt, bad, cx)
     return nxt, (jnp.stack(passed, -1).astype(jnp.int32) if passed else 0)
 
 
-def _refine_levels(lay, tables, keys, j, s, R_hat, nxt, bad, cx):
+def _refine_levels(lay, tables, S_b1, keys, j, s, R_hat, nxt, bad, cx):
     """The wider window levels and the full grid, for the trials not proved yet."""
     qS, v, passed = tables.qS, s.target, []
     for i in range(1, len(lay.levels)):
         passed.append(bad)
-        nxt, bad = refine(partial(search_window, lay, lay.levels[i], tables.S_b1),
+        nxt, bad = refine(partial(search_window, lay, lay.levels[i], S_b1),
                           (qS, v, tables.LI_wins[i], tables.LI_sup, s.LU, R_hat, s.fill, cx), nxt, bad,
                           lay.slots[i - 1])
     if not lay.wide_enough:
         passed.append(bad)
-        full = partial(search_full_batch, lay, j)
-        nxt, bad = refine(full, (qS, keys, v, tables.LI_all, s.LU, s.fill, cx), nxt, bad, lay.slots[-1])
+        full = partial(search_full_batch, lay)
+        nxt, bad = refine(full, (qS, keys, j, v, tables.LI_all, s.LU, s.fill, cx), nxt, bad, lay.slots[-1])
     return nxt, bad, passed
 
 
-def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, keys, s: WindowState, jz):
-    """One touch of every trial: sense, update, select (the scan body). Returns (state, (ô, the
-    samples, whether the touch happened)) for the trace."""
-    j, z = jz
+def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1, keys, s: WindowState, j, z):
+    """One touch of every trial (j (B,): each one's touch index, z (B, 2) its draws): sense,
+    update, select. Returns (state, (ô, the samples, whether the touch happened)) for the trace."""
     v = s.target
     # the named scopes only label the compiled kernels (bench/profile_kernel.py groups by them)
     with jax.named_scope("sense"):
         s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
     with jax.named_scope("update"):
-        s, S_hat = jax.vmap(partial(update, lay, scenario.task), in_axes=(0, 0, 0, None, 0, 0))(
-            params, tables.nU, v, j, ll, s)
-    nxt, passed = select(lay, tables, params, keys, j, s, S_hat)
+        s, S_hat = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
+    nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
 
@@ -458,35 +456,113 @@ def _exact_bounds(lay: WindowLayout, params, tables: WindowTables, s: WindowStat
 
 # ============================================================================ the kernel
 
+#: Slots per device by default (`pool.run_pool`): each holds one trial, and a slot whose trial
+#: stopped takes the next one at the end of the scan block (the measurements behind the number:
+#: docs/performance.md).
+SLOTS = 64
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class WindowSlots:
+    """The pool's slots: each one's trial state, per-trial tables, parameters (as one float32
+    row) and key, with a leading (B,) axis."""
+
+    s: WindowState
+    t: WindowTables
+    p: jax.Array
+    key: jax.Array
+
+    @property
+    def done(self):
+        return self.s.done
+
+
 def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
                   config: ExploreConfig = ExploreConfig(), trace: bool = False,
-                  radii: tuple = WINDOW_RADII) -> TrialResult:
+                  radii: tuple = WINDOW_RADII, slots: int | None = None) -> TrialResult:
     """A batch of trials, argmax searched in windows around ô and proved (the engine).
 
+    The n trials run through `slots` slots (`pool.run_pool`): a slot whose trial stopped takes the
+    next at the end of its scan block, so that few steps go to trials that already stopped. The
+    trials do not depend on the slots (each is stepped with its own touch index; tested).
+
     Args:
-      params: ExploreParams with leaves of shape (B,); keys: (B,) trial keys.
+      params: ExploreParams with leaves of shape (n,); keys: (n,) trial keys.
       radii: window half-widths, level by level, increasing (static).
+      slots: trials stepped at once (default `SLOTS`, at most n).
 
     Returns:
-      TrialResult with a leading batch axis (B,); `n_full` (B, levels) counts the touches that
+      TrialResult with a leading trial axis (n,); `n_full` (n, levels) counts the touches that
       went past each window level (the last column: to the full grid).
     """
-    lay = window_layout(scenario.shape, config, keys.shape[0], radii)
+    n, N = keys.shape[0], table.n
+    B = min(SLOTS if slots is None else max(1, int(slots)), n)
+    lay = window_layout(scenario.shape, config, B, radii)
+    # P(S|O,T)'s b = 1 for every trial (`log_S`'s conditional), decided for the run, not the slot
+    S_b1 = jnp.all(params.beta_S_b == 1.0)
+    # the parameters as one (n, P) table: loading a slot is one gather, not one per leaf
+    leaves, treedef = jax.tree_util.tree_flatten(params)
+    ptab = jnp.stack([jnp.asarray(q, jnp.float32) for q in leaves], axis=1)
+    dtypes = [q.dtype for q in leaves]
+
+    def params_of(rows):
+        return jax.tree_util.tree_unflatten(treedef, [rows[:, i].astype(d) for i, d in enumerate(dtypes)])
+
+    def fresh(rows):
+        """Tables and a fresh state for trials with parameter rows `rows` (K, P)."""
+        t = window_tables(lay, params_of(rows))
+        return t, init_state(dataclasses.replace(lay, B=rows.shape[0]), scenario, t, N)
+
     with jax.named_scope("setup"):
-        tables = window_tables(lay, params)
-        init = init_state(lay, scenario, tables, table.n)
+        t0, s0 = jax.eval_shape(fresh, ptab[:B])
+        # every slot starts empty (done): the first refill loads it, tables and all
+        init = WindowSlots(s=dataclasses.replace(jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), s0),
+                                                 done=jnp.ones((B,), bool)),
+                           t=jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), t0),
+                           p=jnp.zeros((B, ptab.shape[1]), jnp.float32), key=jnp.broadcast_to(keys[0], (B,)))
+    K = max(1, B // 8)              # slots loaded at once (the loop runs again while more are due)
 
-    def body(s, jz):
-        s, ys = step(lay, table, scenario, params, tables, keys, s, jz)
-        return s, (ys if trace else None)
+    def load(sl: WindowSlots, tid, mask):
+        """Slots where `mask` start trial `tid`: its key, parameters, tables and a fresh state,
+        computed for the loaded slots only, K at a time."""
+        def put(new, old):
+            return jnp.where(mask.reshape(mask.shape + (1,) * (old.ndim - 1)), new, old)
 
-    def block_normals(js):
+        sl = dataclasses.replace(sl, p=put(ptab[tid], sl.p), key=put(keys[tid], sl.key))
+
+        def body(c):
+            sl, todo = c
+            rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
+            ids = jnp.where(rank > 0, ids, B)                     # B: dropped
+            t, s = fresh(jnp.take(sl.p, ids, axis=0, mode="clip"))
+
+            def set_rows(old, new):
+                return old.at[ids].set(new, mode="drop")
+
+            sl = dataclasses.replace(sl, s=jax.tree_util.tree_map(set_rows, sl.s, s),
+                                     t=jax.tree_util.tree_map(set_rows, sl.t, t))
+            return sl, todo.at[ids].set(False, mode="drop")
+
+        with jax.named_scope("setup"):
+            sl, _ = jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (sl, mask))
+        return sl
+
+    def result(sl: WindowSlots):
+        return {"l": sl.s.l, "gamma": sl.s.gamma, "n_cov": sl.s.n_cov, "n_full": sl.s.n_full}
+
+    def start(sl: WindowSlots):
+        return dataclasses.replace(sl, s=block_start(lay, params_of(sl.p), sl.t, sl.s))
+
+    def normals(sl: WindowSlots, j):
         """A scan block's draws (BLOCK, B, 2), in one batched call rather than one per touch."""
-        return jax.vmap(lambda j: jax.vmap(lambda k: touch_normals(k, j))(keys))(js)
+        return jax.vmap(lambda k: jax.vmap(touch_normals)(sl.key, j + k))(jnp.arange(BLOCK, dtype=jnp.int32))
 
-    (l, gamma, n_cov, ys), s = _run_steps(body, init, config.horizon, trace, return_state=True,
-                                          block_inputs=block_normals, block_start=partial(block_start, lay, params, tables))
-    if trace:  # (horizon, B, …) → (B, horizon, …)
-        ys = jax.tree_util.tree_map(lambda q: jnp.moveaxis(q, 0, 1), ys)
-    res = _finish(scenario, l, gamma, n_cov, ys, params, trace)
-    return dataclasses.replace(res, n_full=s.n_full)
+    def one(sl: WindowSlots, j, i, z):
+        s, ys = step(lay, table, scenario, params_of(sl.p), sl.t, S_b1, sl.key, sl.s, j, z)
+        return dataclasses.replace(sl, s=s), (ys if trace else None)
+
+    out, ys = run_pool(one, load, result, init, n, B, config.horizon, trace, block_start=start,
+                       block_inputs=normals)
+    res = _finish(scenario, out["l"], out["gamma"], out["n_cov"], ys, params, trace)
+    return dataclasses.replace(res, n_full=out["n_full"])

@@ -65,7 +65,7 @@ def register(sub):
                    help="one parameter of `hapjax sweep --list-params` for this run (repeatable)")
     p.add_argument("--materials", metavar="FILE", help="material table (default: shipped fitted table)")
     p.add_argument("--chunk", type=int, default=None,
-                   help="trials per compiled batch (default 256 on the window kernel, 4096 on the generic kernel)")
+                   help="trials per compiled batch (default 2048 on the window kernel, 4096 on the generic kernel)")
     p.add_argument("--trace", action="store_true", help="write trace.csv: every touch's voxel and samples")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--out", required=True, help="output folder")
