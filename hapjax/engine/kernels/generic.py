@@ -29,7 +29,7 @@ from hapjax.engine.kernels.common import (
     offsets_sq,
     unflatten,
 )
-from hapjax.engine.kernels.pool import SLOTS, run_pool
+from hapjax.engine.kernels.pool import SLOTS, param_table, put, run_pool
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -150,14 +150,7 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
         kd2=jnp.full((K, V), jnp.inf, jnp.float32), path=jnp.full((H,), -1, jnp.int32), n_visited=jnp.int32(0),
         covered=jnp.zeros(tuple(s + 2 for s in shape), bool), n_cov=jnp.int32(0), l=jnp.int32(0), gamma=jnp.float32(0.0), done=jnp.bool_(False),
         target=flat_index(scenario.start, shape).astype(jnp.int32), bad=jnp.bool_(False))
-    # the parameters as one (n, P) table, so that loading a slot is one gather, not one per leaf
-    leaves, treedef = jax.tree_util.tree_flatten(params)
-    ptab = jnp.stack([jnp.asarray(q, jnp.float32) for q in leaves], axis=1)
-    dtypes = [q.dtype for q in leaves]
-
-    def params_of(rows):
-        return jax.tree_util.tree_unflatten(treedef, [rows[:, i].astype(d) for i, d in enumerate(dtypes)])
-
+    ptab, params_of = param_table(params)
     # every slot starts empty (done): the first refill loads it, tables and all
     init = Slots(s=jax.tree_util.tree_map(one, dataclasses.replace(start, done=jnp.bool_(True))),
                  p=one(jnp.zeros(ptab.shape[1:], jnp.float32)), key=one(keys[0]),
@@ -165,16 +158,12 @@ def trials_generic(table: MaterialTable, scenario: Scenario, params: ExplorePara
 
     def load(sl: Slots, tid, mask):
         """Slots where `mask` start trial `tid`: its key, its parameters, log P(I|O) and a fresh state."""
-        def put(new, old):
-            m = mask.reshape(mask.shape + (1,) * (old.ndim - 1))
-            return jnp.where(m, new, old)
-
-        p = put(ptab[tid], sl.p)
+        p = put(mask, ptab[tid], sl.p)
         LI = jax.lax.cond(jnp.any(mask),
-                          lambda: put(jax.vmap(lambda q: log_inhibition_table(q, shape))(params_of(p)), sl.LI),
+                          lambda: put(mask, jax.vmap(lambda q: log_inhibition_table(q, shape))(params_of(p)), sl.LI),
                           lambda: sl.LI)
-        s = jax.tree_util.tree_map(lambda q, o: put(jnp.broadcast_to(q, o.shape), o), start, sl.s)
-        return Slots(s=s, p=p, key=put(keys[tid], sl.key), LI=LI)
+        s = jax.tree_util.tree_map(lambda q, o: put(mask, jnp.broadcast_to(q, o.shape), o), start, sl.s)
+        return Slots(s=s, p=p, key=put(mask, keys[tid], sl.key), LI=LI)
 
     def result(sl: Slots):
         return {"l": sl.s.l, "gamma": sl.s.gamma, "n_cov": sl.s.n_cov, "bad": sl.s.bad}

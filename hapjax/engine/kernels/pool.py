@@ -24,6 +24,45 @@ from hapjax.engine.kernels.common import BLOCK
 SLOTS = 32
 
 
+def param_table(params):
+    """The parameters' leaves (n,) as one (n, P) float32 table, so that loading slots is one
+    gather, not one per leaf; returns (table, params_of), params_of(rows (K, P)) the pytree back
+    (each leaf in its own dtype; float32 holds the integer `max_touches` exactly)."""
+    leaves, treedef = jax.tree_util.tree_flatten(params)
+    table = jnp.stack([jnp.asarray(q, jnp.float32) for q in leaves], axis=1)
+    dtypes = [q.dtype for q in leaves]
+
+    def params_of(rows):
+        return jax.tree_util.tree_unflatten(treedef, [rows[:, i].astype(d) for i, d in enumerate(dtypes)])
+
+    return table, params_of
+
+
+def put(mask, new, old):
+    """`new` where `mask` (B,), else `old`: arrays with the leading (B,) axis."""
+    return jnp.where(mask.reshape(mask.shape + (1,) * (old.ndim - 1)), new, old)
+
+
+def first_k(todo, K):
+    """The indices of the first K true entries of `todo` (B,), in order, B where there are fewer:
+    one top_k (jnp.nonzero's cumulative sum and scatter are some eight XLA kernels a loop)."""
+    B = todo.shape[0]
+    rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
+    return jnp.where(rank > 0, ids, B)
+
+
+def k_at_a_time(todo, K, fn, carry):
+    """`carry = fn(carry, ids)` for the true entries of `todo` (B,), K at a time in order (`ids`
+    from `first_k`: B where fewer, which a scatter with mode="drop" ignores), until none is left;
+    no step when none is true. One compiled copy of `fn` serves every batch of K."""
+    def body(c):
+        carry, todo = c
+        ids = first_k(todo, K)
+        return fn(carry, ids), todo.at[ids].set(False, mode="drop")
+
+    return jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (carry, todo))[0]
+
+
 def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slots: int, horizon: int,
              trace: bool = False, block_start: Callable | None = None, block_inputs: Callable | None = None):
     """Run trials 0 … n−1 through `slots` slots, BLOCK touches between refills.
@@ -48,6 +87,7 @@ def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slo
     """
     B = slots
     out0 = {k: jnp.zeros((n,) + a.shape[1:], a.dtype) for k, a in jax.eval_shape(result, init).items()}
+
     def step_k(state, j, i, xs, k):
         if block_inputs is None:
             return step(state, j, i)

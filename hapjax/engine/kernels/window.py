@@ -61,7 +61,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     WindowLevel,
     window_layout,
 )
-from hapjax.engine.kernels.pool import run_pool
+from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -358,21 +358,12 @@ def refine(fn, args, nxt, bad, K):
     Returns the new targets and which of them `fn` did not prove either. A loop over slot
     batches (none when no trial is bad) keeps one compiled copy of `fn`.
     """
-    B = bad.shape[0]
+    def some(c, ids):
+        nxt, still = c
+        got, ok = fn(*jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args))
+        return nxt.at[ids].set(got, mode="drop"), still.at[ids].set(~ok, mode="drop")
 
-    def body(c):
-        nxt, todo, still = c
-        # the first K todo trials, in order (B where fewer): one top_k, where jnp.nonzero's
-        # cumulative sum and scatter are some eight XLA kernels in each refine loop
-        rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
-        ids = jnp.where(rank > 0, ids, B)
-        sub = jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args)
-        got, ok = fn(*sub)
-        return (nxt.at[ids].set(got, mode="drop"), todo.at[ids].set(False, mode="drop"),
-                still.at[ids].set(~ok, mode="drop"))
-
-    nxt, _, still = jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (nxt, bad, jnp.zeros_like(bad)))
-    return nxt, still
+    return k_at_a_time(bad, K, some, (nxt, jnp.zeros_like(bad)))
 
 
 def cell_args(lay: WindowLayout, params, tables: WindowTables, s: WindowState):
@@ -501,13 +492,7 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     lay = window_layout(scenario.shape, config, B, radii)
     # P(S|O,T)'s b = 1 for every trial (`log_S`'s conditional), decided for the run, not the slot
     S_b1 = jnp.all(params.beta_S_b == 1.0)
-    # the parameters as one (n, P) table: loading a slot is one gather, not one per leaf
-    leaves, treedef = jax.tree_util.tree_flatten(params)
-    ptab = jnp.stack([jnp.asarray(q, jnp.float32) for q in leaves], axis=1)
-    dtypes = [q.dtype for q in leaves]
-
-    def params_of(rows):
-        return jax.tree_util.tree_unflatten(treedef, [rows[:, i].astype(d) for i, d in enumerate(dtypes)])
+    ptab, params_of = param_table(params)
 
     def fresh(rows):
         """Tables and a fresh state for trials with parameter rows `rows` (K, P)."""
@@ -526,27 +511,19 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
     def load(sl: WindowSlots, tid, mask):
         """Slots where `mask` start trial `tid`: its key, parameters, tables and a fresh state,
         computed for the loaded slots only, K at a time."""
-        def put(new, old):
-            return jnp.where(mask.reshape(mask.shape + (1,) * (old.ndim - 1)), new, old)
+        sl = dataclasses.replace(sl, p=put(mask, ptab[tid], sl.p), key=put(mask, keys[tid], sl.key))
 
-        sl = dataclasses.replace(sl, p=put(ptab[tid], sl.p), key=put(keys[tid], sl.key))
-
-        def body(c):
-            sl, todo = c
-            rank, ids = jax.lax.top_k(jnp.where(todo, B - jnp.arange(B, dtype=jnp.int32), 0), K)
-            ids = jnp.where(rank > 0, ids, B)                     # B: dropped
+        def some(sl, ids):
             t, s = fresh(jnp.take(sl.p, ids, axis=0, mode="clip"))
 
             def set_rows(old, new):
                 return old.at[ids].set(new, mode="drop")
 
-            sl = dataclasses.replace(sl, s=jax.tree_util.tree_map(set_rows, sl.s, s),
-                                     t=jax.tree_util.tree_map(set_rows, sl.t, t))
-            return sl, todo.at[ids].set(False, mode="drop")
+            return dataclasses.replace(sl, s=jax.tree_util.tree_map(set_rows, sl.s, s),
+                                       t=jax.tree_util.tree_map(set_rows, sl.t, t))
 
         with jax.named_scope("setup"):
-            sl, _ = jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (sl, mask))
-        return sl
+            return k_at_a_time(mask, K, some, sl)
 
     def result(sl: WindowSlots):
         return {"l": sl.s.l, "gamma": sl.s.gamma, "n_cov": sl.s.n_cov, "n_full": sl.s.n_full}
