@@ -252,26 +252,17 @@ def test_batch_equals_single_trials(runs, table, scenarios):
         np.testing.assert_array_equal(np.asarray(unflatten(r.path, sc.shape)), run.path[i], err_msg=f"trial {i}: path")
 
 
-def test_chunk_size_invariance(runs, paper_runs):
-    """chunk=3 and chunk=8 give identical arrays (and equal the paper runs' first 8 trials)."""
-    a = runs.get("II", "nearest", "fast", trials=8, chunk=3, max_touches=100)
-    b = runs.get("II", "nearest", "fast", trials=8, chunk=8, max_touches=100)
-    for f in FIELDS:
-        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
-        np.testing.assert_array_equal(getattr(b, f), getattr(paper_runs["II"], f)[:8], err_msg=f)
-    np.testing.assert_array_equal(a.trial_ids, np.arange(8))
-
-
-def test_device_count_invariance(table, scenarios, paper_runs):
-    """simulate shards each chunk over the local devices (two here, conftest): one device gives
-    the same trials, touch for touch."""
+def test_chunk_size_and_device_count_invariance(runs, paper_runs):
+    """10 trials in chunks of 4 on one device (the last chunk padded) give the arrays of the paper
+    runs' first 10 trials, run in one chunk of 32 sharded over two devices (conftest). (Chunks of
+    4 to 100 touches: the compiled kernel test_numerics' issue-24 replay loads.)"""
     assert jax.local_device_count() == 2
-    one = simulate(scenarios["II"], 8, table=table, fill="nearest", max_touches=100, chunk=8,
-                   trace=True, n_devices=1)
+    a = runs.get("II", "nearest", "fast", trials=10, chunk=4, max_touches=100)
     for f in FIELDS:
-        np.testing.assert_array_equal(getattr(one, f), getattr(paper_runs["II"], f)[:8], err_msg=f)
+        np.testing.assert_array_equal(getattr(a, f), getattr(paper_runs["II"], f)[:10], err_msg=f)
+    np.testing.assert_array_equal(a.trial_ids, np.arange(10))
     with pytest.raises(HapjaxError, match="n_devices"):
-        simulate(scenarios["II"], 2, table=table, n_devices=3)
+        simulate(runs.scenarios["II"], 2, table=runs.table, n_devices=3)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -30,7 +30,8 @@ from hapjax.studies.simulate import simulate
 TOL = 1e-4          # log units: the chosen voxel's float64 score is within TOL of the float64 max
 H = 40              # touch limit and
 TRIALS = 4          # trials per scenario and reading of the property test: test_explore's (H, B),
-                    # so that in one pytest process both share one compile per reading
+                    # one device, so that both load one compiled kernel per reading (and the
+                    # issue-24 replay's chunks of 4 to 100 touches are test_explore's chunk test's)
 FILLS = ("nearest", "prior")
 NAMES = ("I", "II", "III")
 DEFAULTS = ExploreParams()
@@ -88,12 +89,13 @@ def off_argmax(table, run, params, fill):
 
 
 def test_issue_24_vector_replays_against_float64(table):
-    """The issue's vector, its three trials to the paper's 100 touches: every touch is the float64
-    argmax within TOL (in fact within 1e-6 since log P(I|O) is formed in log space)."""
-    run = simulate("I", trials=3, seed=5, table=table, params=ISSUE_24, fill="nearest", max_touches=100,
-                   trace=True)
+    """The issue's vector, its three trials (and a fourth: one chunk of 4) to the paper's 100
+    touches: every touch is the float64 argmax within TOL (in fact within 1e-6 since log P(I|O) is
+    formed in log space)."""
+    run = simulate("I", trials=TRIALS, seed=5, table=table, params=ISSUE_24, fill="nearest", max_touches=100,
+                   trace=True, chunk=TRIALS, n_devices=1)
     n, bad = off_argmax(table, run, ISSUE_24, "nearest")
-    assert n == int(np.sum(run.l)) - 3 and not bad, bad
+    assert n == int(np.sum(run.l)) - TRIALS and not bad, bad
 
 
 def check_box(table, u, seed, trials, horizon):
@@ -103,7 +105,7 @@ def check_box(table, u, seed, trials, horizon):
     for fill in FILLS:
         for name in NAMES:
             run = simulate(name, trials=trials, seed=seed, table=table, params=p, fill=fill,
-                           max_touches=horizon, trace=True)
+                           max_touches=horizon, trace=True, chunk=TRIALS, n_devices=1)
             n, bad = off_argmax(table, run, p, fill)
             assert n > 0 and not bad, (p, seed, name, fill, bad[:5])
 
