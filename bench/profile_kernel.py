@@ -43,6 +43,7 @@ def main(argv=None):
     ap.add_argument("--batches", type=int, default=8)
     ap.add_argument("--fill", default="nearest")
     ap.add_argument("--scenario", default="II")
+    ap.add_argument("--params", default=None, help="a parameter file (its traced values; default: the paper's)")
     ap.add_argument("--out", default="results/bench")
     a = ap.parse_args(argv)
 
@@ -57,7 +58,9 @@ def main(argv=None):
     tab = hapjax.load_table()
     sc = dataclasses.replace(hapjax.load_scenario(a.scenario, tab), name="")
     cfg = hapjax.ExploreConfig(reading=a.fill, horizon=100)
-    p = broadcast_params(hapjax.ExploreParams(), a.batch)
+    from hapjax.studies.params_file import explore_params, load_params
+
+    p = broadcast_params(explore_params(load_params(a.params)) if a.params else hapjax.ExploreParams(), a.batch)
     keys = [trial_keys(0, np.arange(i * a.batch, (i + 1) * a.batch)) for i in range(a.batches)]
     compiled = run_batch.lower(tab, sc, p, keys[0], cfg, False, "fast", None).compile()
     hlo = compiled.as_text()
@@ -93,7 +96,7 @@ def main(argv=None):
     lines = [
         "# Profile of the fast kernel", "",
         f"Written by `python bench/profile_kernel.py --batch {a.batch} --batches {a.batches} --fill {a.fill} "
-        f"--scenario {a.scenario}` on {stamp[:10]} ({stamp}); {cpu}, {os.cpu_count()} CPUs, jax "
+        f"--scenario {a.scenario}{' --params ' + a.params if a.params else ''}` on {stamp[:10]} ({stamp}); {cpu}, {os.cpu_count()} CPUs, jax "
         f"{jax.__version__}, one device. {touches:,} touches in {wall:.2f} s of wall under the profiler "
         f"({touches / wall:,.0f} touches/s; the profiler slows the kernel). Thread time per trial-touch: "
         f"{us(total):.2f} µs in {len(per_kernel)} XLA kernels.", "",

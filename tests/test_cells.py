@@ -42,9 +42,40 @@ def test_cells_are_their_readings(name, shape):
         return (cell.U(c, PARAMS), om), rd.as_maps(reading(x, PARAMS))
 
     for seed in range(3):
-        (u, om), maps = both(rd.example_inputs(shape, seed=seed, n_visits=4))
+        x = rd.example_inputs(shape, seed=seed, n_visits=4)
+        (u, om), maps = both(x)
         np.testing.assert_array_equal(np.asarray(u), np.asarray(maps.U))
         np.testing.assert_array_equal(np.asarray(om), np.asarray(maps.omega))
+        if cell.u_reach is not None:    # the promise the window kernel's map of log P(U|O) rests on
+            assert cell.omega is None
+            d2, Un = np.asarray(x.d2_nearest), np.asarray(x.U)[np.asarray(x.nearest)]
+            assert np.any((d2 > 0) & (d2 <= cell.u_reach)) and np.any(d2 > cell.u_reach), "a weak example"
+            np.testing.assert_array_equal(np.asarray(u), np.where(d2 <= cell.u_reach, Un, np.float32(1.0)))
+
+
+@pytest.mark.parametrize("u_reach,two_d,n", [(0, True, 0), (1, True, 4), (1, False, 6), (2, True, 8),
+                                             (2, False, 18), (4, True, 12)])
+def test_reach_offsets(u_reach, two_d, n):
+    """The offsets a touch writes under a cell with `u_reach`: every one with 0 < d² ≤ u_reach,
+    none twice, z = 0 on a one-voxel-thick grid."""
+    from hapjax.engine.kernels.levels import reach_offsets
+
+    o = reach_offsets(u_reach, two_d)
+    d2 = np.sum(o**2, axis=1)
+    assert o.shape == (n, 3) and np.all((d2 > 0) & (d2 <= u_reach))
+    assert len({tuple(r) for r in o}) == n and (not two_d or not o[:, 2].any())
+
+
+def test_the_face_reading_keeps_u_as_a_map():
+    """`nearest-face` (reach 1) runs on the window kernel's map of log P(U|O), as `nearest` does:
+    no cell-wise evaluation, nothing kept per visit but the log-likelihoods; `nearest-decay` (no
+    reach) is evaluated cell-wise."""
+    from hapjax.engine.kernels.levels import window_layout
+
+    face = window_layout((30, 60, 1), ExploreConfig(reading="nearest-face"), 64)
+    assert face.cell is None and face.nearest and face.u_reach == 1 and len(face.reach) == 4
+    decay = window_layout((30, 60, 1), ExploreConfig(reading="nearest-decay"), 64)
+    assert decay.cell is not None and decay.u_reach == 0
 
 
 @jax.jit

@@ -198,11 +198,17 @@ class Cell(NamedTuple):
     at d₀ and at ∞: the kernel's tile bounds, `engine.kernels.cells`). The tests hold each
     built-in cell to its reading, voxel for voxel, and the window kernel to the generic
     kernel's trials.
+
+    `u_reach` (an int, or None): a promise that `U` is the owner's U at d² ≤ u_reach and 1
+    beyond (`nearest-face`: 1), with `omega` None. A touch then changes U only within that
+    reach of the touched voxel, and the window kernel keeps log P(U|O) as a map, updated there,
+    as it does for `nearest` (whose reach is 0), instead of evaluating U where it scores.
     """
 
     U: Callable
     omega: Callable | None = None
     window: bool = True
+    u_reach: int | None = None
 
 
 def decay_mix(post, d2, sigma, N: int | None = None):
@@ -240,7 +246,7 @@ def _decay_omega_omega(c: CellInputs, params, task):
 #: of U and S overstate its best voxel by 1–2.4 nats: the proof fails at 88 % and 99 % of their
 #: touches on Scenario II, and the generic kernel is faster (docs/performance.md).
 CELLS = {
-    "nearest-face": Cell(U=_face_u),
+    "nearest-face": Cell(U=_face_u, u_reach=1),
     "nearest-all": Cell(U=_all_u, window=False),
     "nearest-decay": Cell(U=_decay_u),
     "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False),

@@ -91,6 +91,9 @@ class WindowLayout:
     at_np: np.ndarray     # any d² -> index of the smallest tabled one ≥ it
     at: jax.Array         # the same, as one int32 array for the kernels
     slots: tuple          # slot count of each refine level
+    u_reach: int = 0      # log P(U|O) is a map; a touch changes it at d² ≤ u_reach of the touched voxel (`Cell.u_reach`)
+    reach: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3), np.int32))  # those offsets, d² > 0
+    reach_d2: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0,), np.int32))  # ... their d²
 
     @property
     def V(self):
@@ -120,6 +123,10 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
 
     cell = cell_of(config.reading)
     nearest = config.reading == "nearest" or cell is not None
+    u_reach = 0
+    if cell is not None and cell.omega is None and cell.u_reach is not None:
+        u_reach, cell = int(cell.u_reach), None     # U as a map, like `nearest`'s
+    reach = reach_offsets(u_reach, two_d)
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -135,4 +142,15 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         shape=tuple(shape), horizon=config.horizon, nearest=nearest, cell=cell, config=config, B=B, two_d=two_d,
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
-        YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots)
+        YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
+        u_reach=u_reach, reach=reach, reach_d2=np.sum(reach**2, axis=1).astype(np.int32))
+
+
+def reach_offsets(u_reach: int, two_d: bool) -> np.ndarray:
+    """(n, 3) int32: the voxel offsets at squared distance 0 < d² ≤ u_reach (z kept 0 on a
+    one-voxel-thick grid)."""
+    R = int(np.floor(np.sqrt(u_reach)))
+    r = np.arange(-R, R + 1)
+    o = np.stack(np.meshgrid(r, r, [0] if two_d else r, indexing="ij"), -1).reshape(-1, 3)
+    d2 = np.sum(o**2, axis=1)
+    return o[(d2 > 0) & (d2 <= u_reach)].astype(np.int32)

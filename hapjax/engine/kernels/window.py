@@ -212,7 +212,8 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     cell = lay.cell
     own, nmin, LUp = s.own, s.nmin, s.LU
     if cell is None:
-        LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU))
+        LUv = tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU)
+        LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
         pv = jnp.exp(lp)
         s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
@@ -233,6 +234,8 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
             lo, hi = hull(lambda c: cell.omega(c, p, task), d0, pv, Ov, Uv)
             nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, hi, j == 0, lo)
         S_hat = nmax - nmin
+        if lay.u_reach:
+            LUp, reach_t = reach_update(lay, xyz, tv, own, LUv, LUp)
     else:
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
@@ -242,7 +245,11 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         ti = xyz // tsh                               # v's tile
         blk = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), ti * tsh + pwa, lay.tsh)
         t_axes = [i for i in range(3) if lay.T[i] > 1]
-        LU_t = s.LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
+        LU_t = s.LU_t
+        if lay.u_reach and t_axes:        # the reach's voxels in other tiles raise their tile's max
+            tw, vals = reach_t
+            LU_t = LU_t.at[tuple(tw[:, i] for i in t_axes)].max(vals)
+        LU_t = LU_t.at[tuple(ti[i] for i in t_axes)].set(jnp.max(blk))
     else:   # every tile v's cell may reach: raised to the sup of log P(U|O) over the cell's U there
         d0 = box_sq_distance(*lay.tiles, xyz)
         maybe = d0 * H + tv <= s.nkey.reshape(-1)     # nkey: a tile's and its neighbours' max key
@@ -253,6 +260,23 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     s = dataclasses.replace(s, loglik=loglik, LU=LUp, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
                             nmax=nmax, nmin=nmin)
     return s, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
+
+
+def reach_update(lay: WindowLayout, xyz, tv, own, LUv, LUp):
+    """Under a reading with `Cell.u_reach` (one trial): the voxels within the reach of the touched
+    voxel that it owns (key d²·H + tv) take its log P(U|O), LUv.
+
+    Returns (LUp, (their tiles (n, 3), LUv where owned else −∞)): no other voxel's U changed,
+    since a voxel the touch takes from another owner is nearer to it than to that one."""
+    shape, H = lay.shape, lay.horizon
+    hi = jnp.asarray(shape, jnp.int32) - 1
+    w = xyz[None, :] + jnp.asarray(lay.reach)                               # (n, 3)
+    ok = jnp.all((w >= 0) & (w <= hi), axis=1)
+    wc = jnp.clip(w, 0, hi)
+    mine = ok & (own.reshape(-1)[flat_index(wc, shape)] == jnp.asarray(lay.reach_d2) * H + tv)
+    pidx = flat_index(wc + jnp.asarray(lay.pw, jnp.int32), lay.Psh)
+    LUp = LUp.at[jnp.where(mine, pidx, LUp.shape[0])].set(LUv, mode="drop")
+    return LUp, (wc // jnp.asarray(lay.tsh), jnp.where(mine, LUv, -jnp.inf))
 
 
 def tile_bound(tables: WindowTables, s: WindowState, S_hat):
