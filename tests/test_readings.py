@@ -120,6 +120,26 @@ def test_window_kernel_gives_the_generic_kernels_trials(runs, reading):
             assert_same_trials(w, runs(name, reading, kernel="generic", params=params), B, f"{name}/{reading}/{params}")
 
 
+#: P(U|O) = B(3.71, 9.17) of a Table II fit's generation (nearest-face, generation 1, member 5):
+#: a visited voxel's U soon falls below the clip of 1e-6, so the voxel and its face neighbours,
+#: which take its U, tie exactly on log P(U|O), and often on the whole score
+CLIPPED_U = ExploreParams(alpha=1.00858, beta=17.7998, beta_I_a=0.309277, beta_I_b=7.88605, beta_U_a=3.71157,
+                          beta_U_b=9.16723, beta_S_a=25.1035, beta_S_b=1.65484, stop_coverage=0.997537)
+
+
+def test_face_reading_keeps_exact_ties_of_the_generic_kernel(runs, scenarios, table):
+    """Under `nearest-face` the window kernel writes log P(U|O) of the touched voxel and of its
+    face neighbours as one value, so their exact ties break by index as the generic kernel's do
+    (written by two ops, the copies differed in the last bit: 21 of 64 trials of Scenario I
+    parted). Trials 4–7 of Scenario I, where trial 4 meets such a tie at touch 15, on the window
+    and generic kernels' shapes of the other tests (first_trial moves only the keys)."""
+    kw = dict(table=table, reading="nearest-face", params=CLIPPED_U, max_touches=H, trace=True, n_devices=1,
+              first_trial=4)
+    w = simulate(scenarios["I"], B, **kw)
+    assert w.config.windowed
+    assert_same_trials(w, simulate(scenarios["I"], B, kernel="generic", **kw), B, "I/nearest-face/clipped U")
+
+
 # ---------------------------------------------------------------- replay against the reference
 @pytest.mark.parametrize("reading", NEW)
 def test_replay_against_reference(runs, table, scenarios, reading, record_property):

@@ -29,6 +29,7 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.scipy.special import betaln
 
 from hapjax.engine.kernels.bounds import (
@@ -213,7 +214,8 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     own, nmin, LUp = s.own, s.nmin, s.LU
     if cell is None:
         LUv = tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU)
-        LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
+        if not lay.u_reach:     # else with its reach, in one scatter (`reach_update`)
+            LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
         pv = jnp.exp(lp)
         s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
@@ -263,20 +265,25 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
 
 
 def reach_update(lay: WindowLayout, xyz, tv, own, LUv, LUp):
-    """Under a reading with `Cell.u_reach` (one trial): the voxels within the reach of the touched
-    voxel that it owns (key d²·H + tv) take its log P(U|O), LUv.
+    """Under a reading with `Cell.u_reach` (one trial): the touched voxel and the voxels within
+    its reach that it owns (key d²·H + tv) take its log P(U|O), LUv, in one scatter of one
+    value (written by two ops, XLA computed LUv twice and the copies could differ in the last
+    bit, which parts exact ties of the score that the generic kernel keeps).
 
     Returns (LUp, (their tiles (n, 3), LUv where owned else −∞)): no other voxel's U changed,
     since a voxel the touch takes from another owner is nearer to it than to that one."""
     shape, H = lay.shape, lay.horizon
     hi = jnp.asarray(shape, jnp.int32) - 1
-    w = xyz[None, :] + jnp.asarray(lay.reach)                               # (n, 3)
+    off = np.concatenate([np.zeros((1, 3), np.int32), lay.reach])          # v itself first
+    w = xyz[None, :] + jnp.asarray(off)                                     # (n, 3)
     ok = jnp.all((w >= 0) & (w <= hi), axis=1)
     wc = jnp.clip(w, 0, hi)
-    mine = ok & (own.reshape(-1)[flat_index(wc, shape)] == jnp.asarray(lay.reach_d2) * H + tv)
+    d2 = np.concatenate([[0], lay.reach_d2]).astype(np.int32)
+    mine = ok & (own.reshape(-1)[flat_index(wc, shape)] == jnp.asarray(d2) * H + tv)
     pidx = flat_index(wc + jnp.asarray(lay.pw, jnp.int32), lay.Psh)
-    LUp = LUp.at[jnp.where(mine, pidx, LUp.shape[0])].set(LUv, mode="drop")
-    return LUp, (wc // jnp.asarray(lay.tsh), jnp.where(mine, LUv, -jnp.inf))
+    vals = jnp.broadcast_to(LUv, mine.shape)
+    LUp = LUp.at[jnp.where(mine, pidx, LUp.shape[0])].set(vals, mode="drop")
+    return LUp, (wc // jnp.asarray(lay.tsh), jnp.where(mine, vals, -jnp.inf))
 
 
 def tile_bound(tables: WindowTables, s: WindowState, S_hat):
