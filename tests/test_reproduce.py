@@ -107,3 +107,15 @@ def test_quick_run_agrees_with_committed_results(quick):
         f = by[(r["noise"], r["samples"])]
         se = math.sqrt(f * (1 - f) / n)
         assert abs(r["recognition"] - f) < 4 * se + 1e-9
+
+
+@pytest.mark.parametrize("config", [dict(reading="nearest-face"), dict(policy="edge-oracle")])
+def test_replay_refuses_what_its_dense_maps_do_not_compute(config):
+    """The ladder's and the animation's replay draws π_tar under `nearest` or `prior`; another
+    reading or policy is one clear error, not frames of the `prior` reading."""
+    from hapjax.errors import HapjaxError
+    from hapjax.model.config import ExploreConfig
+    from hapjax.studies.replay import replay_maps
+
+    with pytest.raises(HapjaxError, match="nearest or prior"):
+        replay_maps(None, None, None, ExploreConfig(**config), None, None, None, 1)

@@ -16,8 +16,14 @@ from hapjax.model import perception as per
 def replay_maps(table, scenario, params, config, path_xyz, e, c, l):
     """Per touch j < l: (I, U, Ω_fill, S, score, perceived MAP material) after touch j, as (l, X, Y, Z).
 
-    Perceived material is −1 where unvisited.
+    Perceived material is −1 where unvisited. π_tar under `nearest` or `prior` only (the
+    readings `dense_maps` computes); another configuration is refused, not drawn as `prior`.
     """
+    if not config.fast:
+        from hapjax.errors import HapjaxError
+
+        raise HapjaxError(f"replay_maps draws pi_tar under nearest or prior, not reading {config.reading!r} "
+                          f"with policy {config.policy!r}")
     shape = scenario.shape
     V = int(np.prod(shape))
     flat = np.asarray(flat_index(jnp.asarray(path_xyz[:l]), shape))
