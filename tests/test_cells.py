@@ -70,10 +70,11 @@ def test_the_face_reading_keeps_u_as_a_map():
     """`nearest-face` (reach 1) runs on the window kernel's map of log P(U|O), as `nearest` does:
     no cell-wise evaluation, nothing kept per visit but the log-likelihoods; `nearest-decay` (no
     reach) is evaluated cell-wise."""
-    from hapjax.engine.kernels.levels import window_layout
+    from hapjax.engine.kernels.levels import reach_offsets, window_layout
 
     face = window_layout((30, 60, 1), ExploreConfig(reading="nearest-face"), 64)
-    assert face.cell is None and face.nearest and face.u_reach == 1 and len(face.reach) == 4
+    assert face.cell is None and face.nearest and face.u_reach == 1
+    assert len(reach_offsets(face.u_reach, face.two_d)) == 4
     decay = window_layout((30, 60, 1), ExploreConfig(reading="nearest-decay"), 64)
     assert decay.cell is not None and decay.u_reach == 0
 

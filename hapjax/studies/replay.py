@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hapjax.engine.kernels import dense_maps, flat_index
+from hapjax.errors import HapjaxError
 from hapjax.model import perception as per
 
 
@@ -20,8 +21,6 @@ def replay_maps(table, scenario, params, config, path_xyz, e, c, l):
     readings `dense_maps` computes); another configuration is refused, not drawn as `prior`.
     """
     if not config.fast:
-        from hapjax.errors import HapjaxError
-
         raise HapjaxError(f"replay_maps draws pi_tar under nearest or prior, not reading {config.reading!r} "
                           f"with policy {config.policy!r}")
     shape = scenario.shape

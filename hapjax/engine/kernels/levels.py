@@ -92,8 +92,6 @@ class WindowLayout:
     at: jax.Array         # the same, as one int32 array for the kernels
     slots: tuple          # slot count of each refine level
     u_reach: int = 0      # log P(U|O) is a map; a touch changes it at d² ≤ u_reach of the touched voxel (`Cell.u_reach`)
-    reach: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3), np.int32))  # those offsets, d² > 0
-    reach_d2: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0,), np.int32))  # ... their d²
 
     @property
     def V(self):
@@ -126,7 +124,6 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
     u_reach = 0
     if cell is not None and cell.omega is None and cell.u_reach is not None:
         u_reach, cell = int(cell.u_reach), None     # U as a map, like `nearest`'s
-    reach = reach_offsets(u_reach, two_d)
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -143,7 +140,7 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
-        u_reach=u_reach, reach=reach, reach_d2=np.sum(reach**2, axis=1).astype(np.int32))
+        u_reach=u_reach)
 
 
 def reach_offsets(u_reach: int, two_d: bool) -> np.ndarray:

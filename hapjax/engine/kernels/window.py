@@ -60,6 +60,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     WINDOW_RADII,
     WindowLayout,
     WindowLevel,
+    reach_offsets,
     window_layout,
 )
 from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
@@ -274,11 +275,11 @@ def reach_update(lay: WindowLayout, xyz, tv, own, LUv, LUp):
     since a voxel the touch takes from another owner is nearer to it than to that one."""
     shape, H = lay.shape, lay.horizon
     hi = jnp.asarray(shape, jnp.int32) - 1
-    off = np.concatenate([np.zeros((1, 3), np.int32), lay.reach])          # v itself first
+    off = np.concatenate([np.zeros((1, 3), np.int32), reach_offsets(lay.u_reach, lay.two_d)])  # v first
     w = xyz[None, :] + jnp.asarray(off)                                     # (n, 3)
     ok = jnp.all((w >= 0) & (w <= hi), axis=1)
     wc = jnp.clip(w, 0, hi)
-    d2 = np.concatenate([[0], lay.reach_d2]).astype(np.int32)
+    d2 = np.sum(off**2, axis=1).astype(np.int32)
     mine = ok & (own.reshape(-1)[flat_index(wc, shape)] == jnp.asarray(d2) * H + tv)
     pidx = flat_index(wc + jnp.asarray(lay.pw, jnp.int32), lay.Psh)
     vals = jnp.broadcast_to(LUv, mine.shape)
