@@ -66,17 +66,48 @@ def test_reach_offsets(u_reach, two_d, n):
     assert len({tuple(r) for r in o}) == n and (not two_d or not o[:, 2].any())
 
 
-def test_the_face_reading_keeps_u_as_a_map():
-    """`nearest-face` (reach 1) runs on the window kernel's map of log P(U|O), as `nearest` does:
-    no cell-wise evaluation, nothing kept per visit but the log-likelihoods; `nearest-decay` (no
-    reach) is evaluated cell-wise."""
+def test_the_face_and_decay_readings_keep_u_as_a_map():
+    """`nearest-face` (reach 1) and `nearest-decay` (u_far) run on the window kernel's map of
+    log P(U|O), as `nearest` does: no cell-wise evaluation, nothing kept per visit but the
+    log-likelihoods; `decay-omega` (Ω varies over the cell) is evaluated cell-wise."""
     from hapjax.engine.kernels.levels import reach_offsets, window_layout
 
     face = window_layout((30, 60, 1), ExploreConfig(reading="nearest-face"), 64)
-    assert face.cell is None and face.nearest and face.u_reach == 1
+    assert face.cell is None and face.nearest and face.u_reach == 1 and face.u_cell is None
     assert len(reach_offsets(face.u_reach, face.two_d)) == 4
     decay = window_layout((30, 60, 1), ExploreConfig(reading="nearest-decay"), 64)
-    assert decay.cell is not None and decay.u_reach == 0
+    assert decay.cell is None and decay.u_cell is rd.CELLS["nearest-decay"] and decay.u_reach == 0
+    assert decay.u_row == 128 and decay.d2_vals[decay.u_row - 1] == 346    # σ ≤ 2.48 within the row
+    omega = window_layout((30, 60, 1), ExploreConfig(reading="decay-omega"), 64)
+    assert omega.cell is rd.CELLS["decay-omega"] and omega.u_cell is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(sigma=st.floats(0.05, 12.0), seed=st.integers(0, 2**16), n=st.sampled_from([2, 4, 10, 64]),
+       peak=st.booleans())
+def test_u_far_is_the_value_at_infinity(sigma, seed, n, peak):
+    """The promise `Cell.u_far` makes (the window kernel's map of log P(U|O) under
+    `nearest-decay` rests on it): U at every d² ≥ u_far(params) is U at d² = ∞, bit for bit —
+    for owners near certain (p = 1 in float32) and not, and for 2–64 materials."""
+    rng = np.random.default_rng(seed)
+    raw = rng.normal(size=n) * (60.0 if peak else 2.0)
+    post = np.exp(raw - raw.max())
+    post = jnp.asarray(post / post.sum(), jnp.float32)
+    p = ExploreParams(u_sigma=sigma).as_arrays()
+    for name, cell in rd.CELLS.items():
+        if cell.u_far is None:
+            continue
+        far = float(cell.u_far(p))
+        d2 = np.unique(np.concatenate([np.ceil(far) + np.arange(50), np.ceil(far) * np.array([1.01, 1.5, 2, 10]),
+                                       [4322.0, 1e6]]))
+        d2 = d2[d2 >= far]
+        u = np.asarray(_u_at(cell.U, p, post, jnp.asarray(np.append(d2, np.inf), jnp.float32)))
+        np.testing.assert_array_equal(u[:-1], np.full(len(d2), u[-1]), err_msg=f"{name}, u_far {far}")
+
+
+@partial(jax.jit, static_argnums=0)
+def _u_at(U, p, post, d2):
+    return U(cells.at_v(post, jnp.float32(0.5), jnp.float32(0.5), d2), p)
 
 
 @jax.jit

@@ -203,12 +203,18 @@ class Cell(NamedTuple):
     beyond (`nearest-face`: 1), with `omega` None. A touch then changes U only within that
     reach of the touched voxel, and the window kernel keeps log P(U|O) as a map, updated there,
     as it does for `nearest` (whose reach is 0), instead of evaluating U where it scores.
+
+    `u_far(params)` (or None): a promise that `U` at d² ≥ u_far(params) is its value at d² = ∞,
+    bit for bit, with `omega` None. The window kernel then also keeps log P(U|O) as a map: a
+    touch rewrites its own cell from the cell's values at the grid's squared distances below
+    that (`engine.kernels.umap`).
     """
 
     U: Callable
     omega: Callable | None = None
     window: bool = True
     u_reach: int | None = None
+    u_far: Callable | None = None
 
 
 def decay_mix(post, d2, sigma, N: int | None = None):
@@ -231,6 +237,13 @@ def _decay_u(c: CellInputs, params):
     return entropy_u(decay_mix(c.post, c.d2, params.u_sigma))
 
 
+def _decay_far(params):
+    """d² beyond which p = w·p_n + (1 − w)/N is 1/N in float32, every material: there
+    w < e⁻²⁸ ≈ 6.9e-13 (d² ≥ 56σ², with margin for the rounding of d²/2σ²) is below 2⁻⁴⁰, under
+    half an ulp of 1 (so 1 − w rounds to 1) and of 1/N for N < 2¹⁵ (so w·p_n vanishes beside it)."""
+    return 56.0 * params.u_sigma * params.u_sigma
+
+
 def _decay_omega_u(c: CellInputs, params):
     return jnp.where(c.d2 == 0.0, c.U, entropy_u(decay_mix(c.post, c.d2, params.u_sigma)))
 
@@ -248,7 +261,7 @@ def _decay_omega_omega(c: CellInputs, params, task):
 CELLS = {
     "nearest-face": Cell(U=_face_u, u_reach=1),
     "nearest-all": Cell(U=_all_u, window=False),
-    "nearest-decay": Cell(U=_decay_u),
+    "nearest-decay": Cell(U=_decay_u, u_far=_decay_far),
     "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False),
 }
 

@@ -21,6 +21,10 @@ from hapjax.model.readings import cell_of
 #: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
 #: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
 WINDOW_RADII = (6, 14)
+#: Under a cell-wise reading with `Cell.u_far` (`nearest-decay`), a touch rewrites log P(U|O)
+#: over its cell from a row of the cell's values at the grid's U_ROW smallest squared distances
+#: (`umap`); a trial whose u_far lies beyond them has its cell evaluated voxel by voxel.
+U_ROW = 128
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,12 @@ class WindowLayout:
     at: jax.Array         # the same, as one int32 array for the kernels
     slots: tuple          # slot count of each refine level
     u_reach: int = 0      # log P(U|O) is a map; a touch changes it at d² ≤ u_reach of the touched voxel (`Cell.u_reach`)
+    u_cell: object = None  # log P(U|O) is a map; a touch rewrites its cell from this Cell's U (`umap`)
+
+    @property
+    def u_row(self):
+        """The row's length under `u_cell`: the grid's U_ROW smallest squared distances."""
+        return min(U_ROW, len(self.d2_vals))
 
     @property
     def V(self):
@@ -121,9 +131,12 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
 
     cell = cell_of(config.reading)
     nearest = config.reading == "nearest" or cell is not None
-    u_reach = 0
-    if cell is not None and cell.omega is None and cell.u_reach is not None:
-        u_reach, cell = int(cell.u_reach), None     # U as a map, like `nearest`'s
+    u_reach, u_cell = 0, None
+    if cell is not None and cell.omega is None:     # U as a map, like `nearest`'s
+        if cell.u_reach is not None:
+            u_reach, cell = int(cell.u_reach), None
+        elif cell.u_far is not None:
+            u_cell, cell = cell, None
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -140,7 +153,13 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
-        u_reach=u_reach)
+        u_reach=u_reach, u_cell=u_cell)
+
+
+def sq_dists(lay: WindowLayout, xyz):
+    """(X, Y·Z) int32: every voxel's squared distance to voxel xyz, in the fill's layout."""
+    ax = [(jnp.arange(q, dtype=jnp.int32) - xyz[i]) ** 2 for i, q in enumerate(lay.shape)]
+    return ax[0][:, None] + (ax[1][:, None] + ax[2][None, :]).reshape(1, lay.YZ)
 
 
 def reach_offsets(u_reach: int, two_d: bool) -> np.ndarray:

@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.scipy.special import betaln
 
+from hapjax.engine.kernels import umap
 from hapjax.engine.kernels.bounds import (
     S_BINS,
     box_sq_distance,
@@ -61,6 +62,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     WindowLayout,
     WindowLevel,
     reach_offsets,
+    sq_dists,
     window_layout,
 )
 from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
@@ -200,7 +202,8 @@ def sense(table, scenario, params, keys, j, z, s: WindowState):
 def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     """Stage 2, one trial: the touched voxel's posterior, U, Ω; the fill; the tile bounds.
 
-    Returns (state, Ŝ): Ŝ a bound on S per tile, flat (n_tiles,)."""
+    Returns (state, Ŝ, far): Ŝ a bound on S per tile, flat (n_tiles,); under `lay.u_cell`,
+    far = (the posterior, Ω and U of v) for `umap.touched_cells`, else None."""
     shape, H = lay.shape, lay.horizon
     Z = shape[2]
     pwa = jnp.asarray(lay.pw, jnp.int32)
@@ -212,19 +215,17 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     loglik = s.loglik.at[tv].set(row)
     xyz = unflatten(v, shape)
     cell = lay.cell
-    own, nmin, LUp = s.own, s.nmin, s.LU
+    own, nmin, LUp, far = s.own, s.nmin, s.LU, None
     if cell is None:
         LUv = tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU)
-        if not lay.u_reach:     # else with its reach, in one scatter (`reach_update`)
+        if not lay.u_reach and lay.u_cell is None:   # else with its reach or cell (`reach_update`, `umap`)
             LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
         pv = jnp.exp(lp)
         s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
                                 O_tv=s.O_tv.at[tv].set(Ov))
     if lay.nearest:
-        ax_c = [jnp.arange(q, dtype=jnp.int32) for q in shape]
-        d = [(ax_c[i] - xyz[i]) ** 2 for i in range(3)]
-        d2 = d[0][:, None] + (d[1][:, None] + d[2][None, :]).reshape(1, lay.YZ)
+        d2 = sq_dists(lay, xyz)
         new = d2 * H + tv
         own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
         if cell is None or cell.omega is None:
@@ -239,11 +240,15 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         S_hat = nmax - nmin
         if lay.u_reach:
             LUp, reach_t = reach_update(lay, xyz, tv, own, LUv, LUp)
+        if lay.u_cell is not None:      # its cell and the tile maxima follow at batch level (`step`)
+            far = (jnp.exp(lp), Ov, Uv)
     else:
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
         S_hat = nmax
-    if cell is None:
+    if lay.u_cell is not None:
+        LU_t = s.LU_t
+    elif cell is None:
         tsh = jnp.asarray(lay.tsh)
         ti = xyz // tsh                               # v's tile
         blk = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), ti * tsh + pwa, lay.tsh)
@@ -262,7 +267,7 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         LU_t = jnp.where(j == 0, sup, jnp.where(maybe, jnp.maximum(old, sup), old)).reshape(s.LU_t.shape)
     s = dataclasses.replace(s, loglik=loglik, LU=LUp, LU_t=LU_t, fill=fill, own=own, tfirst=tfirst,
                             nmax=nmax, nmin=nmin)
-    return s, jnp.clip(S_hat.reshape(-1), 0.0, 1.0)
+    return s, jnp.clip(S_hat.reshape(-1), 0.0, 1.0), far
 
 
 def reach_update(lay: WindowLayout, xyz, tv, own, LUv, LUp):
@@ -445,7 +450,11 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
     with jax.named_scope("sense"):
         s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
     with jax.named_scope("update"):
-        s, S_hat = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
+        s, S_hat, far = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
+        if lay.u_cell is not None:      # the touched cells, then the exact tile maxima
+            tv = jnp.take_along_axis(s.tfirst, v[:, None], axis=1)[:, 0]
+            LU = umap.touched_cells(lay, params, tables.nU, v, tv, s.own, *far, s.LU)
+            s = dataclasses.replace(s, LU=LU, LU_t=umap.tile_max(lay, LU).astype(s.LU_t.dtype))
     nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
