@@ -69,7 +69,7 @@ def test_reach_offsets(u_reach, two_d, n):
 def test_the_face_and_decay_readings_keep_u_as_a_map():
     """`nearest-face` (reach 1) and `nearest-decay` (u_far) run on the window kernel's map of
     log P(U|O), as `nearest` does: no cell-wise evaluation, nothing kept per visit but the
-    log-likelihoods; `decay-omega` (Ω varies over the cell) is evaluated cell-wise."""
+    log-likelihoods; under `decay-omega` (u_far too) Ω varies over the cell by d²."""
     from hapjax.engine.kernels.levels import reach_offsets, window_layout
 
     face = window_layout((30, 60, 1), ExploreConfig(reading="nearest-face"), 64)
@@ -79,7 +79,8 @@ def test_the_face_and_decay_readings_keep_u_as_a_map():
     assert decay.cell is None and decay.u_cell is rd.CELLS["nearest-decay"] and decay.u_reach == 0
     assert decay.u_row == 128 and decay.d2_vals[decay.u_row - 1] == 346    # σ ≤ 2.48 within the row
     omega = window_layout((30, 60, 1), ExploreConfig(reading="decay-omega"), 64)
-    assert omega.cell is rd.CELLS["decay-omega"] and omega.u_cell is None
+    assert omega.cell is None and omega.u_cell is omega.omega_cell is rd.CELLS["decay-omega"]
+    assert decay.omega_cell is None and face.omega_cell is None
 
 
 @settings(max_examples=40, deadline=None)

@@ -205,3 +205,14 @@ def test_memory_follows_chunk_not_trials(tmp_path):
     assert big < 1.5 * small + 128_000, (small, big)
     # all per-trial outputs of the big run would be 2 × 20 000 rows; the peak stays far below
     assert big < 1_000_000, big
+
+
+def test_provenance_names_the_cpu_and_its_vector_extensions(tmp_path):
+    """A run's bits are its host's instruction set's: provenance says which (model and the
+    ISA_FLAGS the CPU has, read from /proc/cpuinfo where there is one)."""
+    doc = runner.provenance("h", 0, 0.1)
+    assert doc["cpu"] == runner.cpu_info() and doc["cpu"]
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: Test CPU 9000\nflags\t\t: fpu sse4_2 avx avx2 fma avx512f\n")
+    assert runner.cpu_info(info) == "Test CPU 9000 (avx512f, avx2, avx, fma, sse4_2)"
+    assert runner.cpu_info(tmp_path / "none") not in ("", None)          # no file: platform's answer

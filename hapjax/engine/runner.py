@@ -525,6 +525,32 @@ def git_commit(path: str | Path | None = None) -> str | None:
     return r.stdout.strip() if r.returncode == 0 and r.stdout.strip() else None
 
 
+#: The CPU's vector extensions that XLA:CPU compiles for: a run's bits are those of its host's
+#: instruction set (a near-tie of the score can fall the other way on another: docs/fit.md).
+ISA_FLAGS = ("avx512f", "avx2", "avx", "fma", "sse4_2", "asimd", "sve")
+
+
+def cpu_info(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
+    """The host CPU's model and the vector extensions of ISA_FLAGS it has, e.g.
+    'AMD EPYC (avx2, avx, fma, sse4_2)' (from `cpuinfo`; else `platform.processor()`)."""
+    import platform
+
+    model, flags = "", set()
+    try:
+        for line in Path(cpuinfo).read_text().splitlines():
+            key, _, val = line.partition(":")
+            key = key.strip().lower()
+            if key in ("model name", "cpu model") and not model:
+                model = val.strip()
+            elif key in ("flags", "features") and not flags:
+                flags = set(val.split())
+    except OSError:
+        pass
+    model = model or platform.processor() or platform.machine() or "unknown"
+    have = [f for f in ISA_FLAGS if f in flags]
+    return f"{model} ({', '.join(have)})" if have else model
+
+
 def provenance(config_hash_: str, seed: int | None, wall_s: float, extra: dict | None = None) -> dict:
     """Versions, commit, devices and timing of a run (everything that may differ between runs)."""
     import platform
@@ -535,7 +561,7 @@ def provenance(config_hash_: str, seed: int | None, wall_s: float, extra: dict |
            "numpy": np.__version__, "git_commit": git_commit(), "seed": seed,
            "config_hash": config_hash_, "wall_time_s": round(float(wall_s), 3),
            "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "argv": list(sys.argv)}
+           "argv": list(sys.argv), "cpu": cpu_info()}
     try:
         import jax
         import jaxlib

@@ -205,7 +205,7 @@ class Cell(NamedTuple):
     as it does for `nearest` (whose reach is 0), instead of evaluating U where it scores.
 
     `u_far(params)` (or None): a promise that `U` at d² ≥ u_far(params) is its value at d² = ∞,
-    bit for bit, with `omega` None. The window kernel then also keeps log P(U|O) as a map: a
+    bit for bit. The window kernel then also keeps log P(U|O) as a map: a
     touch rewrites its own cell from the cell's values at the grid's squared distances below
     that (`engine.kernels.umap`).
     """
@@ -262,7 +262,7 @@ CELLS = {
     "nearest-face": Cell(U=_face_u, u_reach=1),
     "nearest-all": Cell(U=_all_u, window=False),
     "nearest-decay": Cell(U=_decay_u, u_far=_decay_far),
-    "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False),
+    "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False, u_far=_decay_far),
 }
 
 

@@ -77,7 +77,8 @@ class WindowLayout:
     shape: tuple
     horizon: int
     nearest: bool         # Ω of an unvisited voxel is its nearest visited voxel's (every reading but `prior`)
-    cell: object          # the reading's cell-wise form (`readings.Cell`), None for `nearest` and `prior`
+    cell: object          # the reading's cell-wise form (`readings.Cell`) where U is evaluated where it
+                          # scores; None for `nearest`, `prior` and where U is kept as a map
     config: ExploreConfig
     B: int                # trials in the batch
     two_d: bool           # one voxel thick: z dropped from windows and tiles
@@ -97,6 +98,7 @@ class WindowLayout:
     slots: tuple          # slot count of each refine level
     u_reach: int = 0      # log P(U|O) is a map; a touch changes it at d² ≤ u_reach of the touched voxel (`Cell.u_reach`)
     u_cell: object = None  # log P(U|O) is a map; a touch rewrites its cell from this Cell's U (`umap`)
+    omega_cell: object = None  # Ω varies over a cell by d², as this Cell's `omega` says (`decay-omega`)
 
     @property
     def u_row(self):
@@ -131,12 +133,12 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
 
     cell = cell_of(config.reading)
     nearest = config.reading == "nearest" or cell is not None
+    omega_cell = cell if cell is not None and cell.omega is not None else None
     u_reach, u_cell = 0, None
-    if cell is not None and cell.omega is None:     # U as a map, like `nearest`'s
-        if cell.u_reach is not None:
-            u_reach, cell = int(cell.u_reach), None
-        elif cell.u_far is not None:
-            u_cell, cell = cell, None
+    if cell is not None and cell.u_reach is not None and cell.omega is None:   # U as a map, like `nearest`'s
+        u_reach, cell = int(cell.u_reach), None
+    elif cell is not None and cell.u_far is not None:
+        u_cell, cell = cell, None
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -153,7 +155,7 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
-        u_reach=u_reach, u_cell=u_cell)
+        u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell)
 
 
 def sq_dists(lay: WindowLayout, xyz):

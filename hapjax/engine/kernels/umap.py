@@ -1,5 +1,5 @@
-"""log P(U|O) as a map under a cell-wise reading whose Ω is the owner's and whose U has no
-promised reach (`nearest-decay`): the window kernel keeps it as it does for `nearest`.
+"""log P(U|O) as a map under a cell-wise reading with `Cell.u_far` (`nearest-decay`,
+`decay-omega`): the window kernel keeps it as it does for `nearest`.
 
 Under a cell-wise reading (`readings.Cell`) a voxel's U depends only on its owner and its squared
 distance d² to it, so a touch changes U only over the touched voxel's own cell, where the touched

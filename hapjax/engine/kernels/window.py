@@ -214,34 +214,34 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     Uv, Ov = tar.uncertainty(lp), tar.omega(lp, task[0], task[1])
     loglik = s.loglik.at[tv].set(row)
     xyz = unflatten(v, shape)
-    cell = lay.cell
+    cell, oc = lay.cell, lay.omega_cell
     own, nmin, LUp, far = s.own, s.nmin, s.LU, None
+    pv = jnp.exp(lp)
     if cell is None:
         LUv = tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU)
         if not lay.u_reach and lay.u_cell is None:   # else with its reach or cell (`reach_update`, `umap`)
             LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
-        pv = jnp.exp(lp)
         s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
                                 O_tv=s.O_tv.at[tv].set(Ov))
     if lay.nearest:
         d2 = sq_dists(lay, xyz)
         new = d2 * H + tv
         own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
-        if cell is None or cell.omega is None:
+        if oc is None:
             fill = jnp.where(own == new, Ov, s.fill)  # claimed: nearer, or v's own cell
             nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
         else:                                         # Ω varies over the cell: by d²
-            om = cell.omega(at_v(pv, Ov, Uv, d2.reshape(-1).astype(jnp.float32)), p, task)
+            om = oc.omega(at_v(pv, Ov, Uv, d2.reshape(-1).astype(jnp.float32)), p, task)
             fill = jnp.where(own == new, om.reshape(d2.shape), s.fill)
             d0 = box_sq_distance(*lay.halos, xyz).astype(jnp.float32)
-            lo, hi = hull(lambda c: cell.omega(c, p, task), d0, pv, Ov, Uv)
+            lo, hi = hull(lambda c: oc.omega(c, p, task), d0, pv, Ov, Uv)
             nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, hi, j == 0, lo)
         S_hat = nmax - nmin
         if lay.u_reach:
             LUp, reach_t = reach_update(lay, xyz, tv, own, LUv, LUp)
         if lay.u_cell is not None:      # its cell and the tile maxima follow at batch level (`step`)
-            far = (jnp.exp(lp), Ov, Uv)
+            far = (pv, Ov, Uv)
     else:
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
@@ -366,41 +366,63 @@ def cell_lu(lay: WindowLayout, cx, voxels):
 
 
 def search_full_batch(lay: WindowLayout, q, keys, j, v, LIall, LUp, fill, cx=None):
-    """`search_full` of K trials. Under a cell-wise reading log P(U|O) over the grid is evaluated
-    first, at batch level (`cell_lu`: inside the vmap its gathers fused into the entropy and ran
-    as scalar code, 0.9–1.5 k touches/s with every touch on the full grid)."""
-    K = v.shape[0]
-    LU = None if cx is None else _materialize(
-        cell_lu(lay, cx, jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (K, lay.V))), v[0] >= 0)
-    return jax.vmap(partial(search_full, lay))(q, keys, j, v, LIall, LUp, fill, LU)
+    """`search_full` of K trials. Its maps come first, at batch level and each in buffers of its
+    own (`_materialize`): log P(I|O) gathered by d², log P(U|O) (sliced from the map, or under a
+    cell-wise reading evaluated by `cell_lu`), and S. Fused into the score's loop, their gathers
+    ran as scalar code (inside the vmap, under a cell-wise reading, 0.9–1.5 k touches/s with
+    every touch on the full grid)."""
+    K, shape = v.shape[0], lay.shape
+    ready = v[0] >= 0
+
+    def li(v, LIall):
+        xyz = unflatten(v, shape)
+        d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
+        return LIall[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
+
+    LI = _materialize(jax.vmap(li)(v, LIall), ready)
+    if cx is None:
+        LU = _materialize(jax.vmap(lambda m: jax.lax.slice(m.reshape(lay.Psh), lay.pw, tuple(
+            w + s for w, s in zip(lay.pw, shape))).reshape(-1))(LUp), ready)
+    else:
+        LU = _materialize(cell_lu(lay, cx, jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (K, lay.V))), ready)
+    S = _materialize(jax.vmap(lambda f: tar.saliency(f.reshape(shape)).reshape(-1))(fill), ready)
+    return jax.vmap(partial(search_full, lay))(q, keys, j, LI, LU, S)
 
 
-def search_full(lay: WindowLayout, q, key, j, v, LIall, LUp, fill, LU=None):
-    """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`); `LU`
-    the cell-wise reading's log P(U|O) over the grid (`search_full_batch`)."""
-    shape = lay.shape
-    xyz = unflatten(v, shape)
-    d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
-    LI = LIall[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
-    S = tar.saliency(fill.reshape(shape)).reshape(-1)
-    if LU is None:
-        LU = jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + s for w, s in zip(lay.pw, shape))).reshape(-1)
+def search_full(lay: WindowLayout, q, key, j, LI, LU, S):
+    """The last resort, one trial: the argmax over the whole grid (as `incremental.trial`) of its
+    maps log P(I|O), log P(U|O) and S (V,) (`search_full_batch`)."""
     score = LI + LU + tar.log_beta(S, *q)
     return _select(score, lay.config, key, j), jnp.bool_(True)
 
 
+#: `refine` runs every trial of the batch at once where more than this share of them is bad:
+#: K at a time, the loop's steps cost more than the trials that needed none (at fitted
+#: parameters two touches in three can reach the full grid; docs/performance.md).
+ALL_AT_ONCE = 0.25
+
+
 def refine(fn, args, nxt, bad, K):
-    """Re-select the `bad` trials with `fn` (batched over its args), K at a time in slots.
+    """Re-select the `bad` trials with `fn` (batched over its args), K at a time in slots, or
+    all B at once where more than ALL_AT_ONCE of them are bad.
 
     Returns the new targets and which of them `fn` did not prove either. A loop over slot
-    batches (none when no trial is bad) keeps one compiled copy of `fn`.
+    batches (none when no trial is bad) keeps one compiled copy of `fn` per batch size.
     """
     def some(c, ids):
         nxt, still = c
         got, ok = fn(*jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args))
         return nxt.at[ids].set(got, mode="drop"), still.at[ids].set(~ok, mode="drop")
 
-    return k_at_a_time(bad, K, some, (nxt, jnp.zeros_like(bad)))
+    def every(bad):
+        got, ok = fn(*args)
+        return jnp.where(bad, got, nxt), bad & ~ok
+
+    B = bad.shape[0]
+    if K >= B:
+        return every(bad)
+    return jax.lax.cond(jnp.sum(bad) > ALL_AT_ONCE * B, every,
+                        lambda bad: k_at_a_time(bad, K, some, (nxt, jnp.zeros_like(bad))), bad)
 
 
 def cell_args(lay: WindowLayout, params, tables: WindowTables, s: WindowState):
