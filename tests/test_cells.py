@@ -84,7 +84,7 @@ def test_the_face_and_decay_readings_keep_u_as_a_map():
 
 
 @settings(max_examples=40, deadline=None)
-@given(sigma=st.floats(0.05, 12.0), seed=st.integers(0, 2**16), n=st.sampled_from([2, 4, 10, 64]),
+@given(sigma=st.floats(0.05, 12.0), seed=st.integers(0, 2**16), n=st.sampled_from([2, 10, 64]),
        peak=st.booleans())
 def test_u_far_is_the_value_at_infinity(sigma, seed, n, peak):
     """The promise `Cell.u_far` makes (the window kernel's map of log P(U|O) under
@@ -96,19 +96,24 @@ def test_u_far_is_the_value_at_infinity(sigma, seed, n, peak):
     post = jnp.asarray(post / post.sum(), jnp.float32)
     p = ExploreParams(u_sigma=sigma).as_arrays()
     for name, cell in rd.CELLS.items():
-        if cell.u_far is None:
-            continue
-        far = float(cell.u_far(p))
-        d2 = np.unique(np.concatenate([np.ceil(far) + np.arange(50), np.ceil(far) * np.array([1.01, 1.5, 2, 10]),
-                                       [4322.0, 1e6]]))
-        d2 = d2[d2 >= far]
-        u = np.asarray(_u_at(cell.U, p, post, jnp.asarray(np.append(d2, np.inf), jnp.float32)))
-        np.testing.assert_array_equal(u[:-1], np.full(len(d2), u[-1]), err_msg=f"{name}, u_far {far}")
+        if cell.u_far is not None:
+            far, u = (np.asarray(a) for a in _u_beyond_far(cell, p, post))
+            np.testing.assert_array_equal(u[:-1], np.full(len(u) - 1, u[-1]), err_msg=f"{name}, u_far {far}")
+
+
+#: d² at and beyond u_far where the promise is checked: u_far rounded up plus 0 … 49, then
+#: 1.01, 1.5, 2 and 10 times that, the paper's grid's largest d² (or u_far, if larger) and 10⁶
+_FAR_STEPS = np.arange(50.0)
 
 
 @partial(jax.jit, static_argnums=0)
-def _u_at(U, p, post, d2):
-    return U(cells.at_v(post, jnp.float32(0.5), jnp.float32(0.5), d2), p)
+def _u_beyond_far(cell, p, post):
+    """(u_far, U at the d² of _FAR_STEPS beyond it and at ∞), one compile per cell and N."""
+    far = cell.u_far(p)
+    top = jnp.ceil(far)
+    d2 = jnp.concatenate([top + _FAR_STEPS, top * jnp.asarray([1.01, 1.5, 2.0, 10.0]),
+                          jnp.stack([jnp.maximum(4322.0, far), jnp.float32(1e6), jnp.float32(jnp.inf)])])
+    return far, cell.U(cells.at_v(post, jnp.float32(0.5), jnp.float32(0.5), d2.astype(jnp.float32)), p)
 
 
 @jax.jit

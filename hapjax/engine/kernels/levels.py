@@ -158,6 +158,11 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> W
         u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell)
 
 
+def interior(lay: WindowLayout, LUp):
+    """The grid's voxels (X, Y, Z) of one trial's padded log P(U|O) (flat, `WindowLayout.Psh`)."""
+    return jax.lax.slice(LUp.reshape(lay.Psh), lay.pw, tuple(w + q for w, q in zip(lay.pw, lay.shape)))
+
+
 def sq_dists(lay: WindowLayout, xyz):
     """(X, Y·Z) int32: every voxel's squared distance to voxel xyz, in the fill's layout."""
     ax = [(jnp.arange(q, dtype=jnp.int32) - xyz[i]) ** 2 for i, q in enumerate(lay.shape)]

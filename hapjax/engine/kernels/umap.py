@@ -21,7 +21,7 @@ import numpy as np
 from hapjax.engine.kernels.bounds import tiles_of
 from hapjax.engine.kernels.cells import at_v
 from hapjax.engine.kernels.common import _materialize, unflatten
-from hapjax.engine.kernels.levels import WindowLayout, sq_dists
+from hapjax.engine.kernels.levels import WindowLayout, interior, sq_dists
 from hapjax.engine.kernels.pool import k_at_a_time
 from hapjax.model import target as tar
 
@@ -35,10 +35,8 @@ def cell_lu(lay: WindowLayout, p, nU, pv, Ov, Uv, d2):
 
 def write_cell(lay: WindowLayout, LUp, mine, vals):
     """Padded log P(U|O) (flat) with the voxels `mine` (X, Y·Z) set to `vals` (X, Y·Z)."""
-    P = LUp.reshape(lay.Psh)
-    inner = jax.lax.slice(P, lay.pw, tuple(w + q for w, q in zip(lay.pw, lay.shape)))
-    new = jnp.where(mine.reshape(lay.shape), vals.reshape(lay.shape), inner)
-    return jax.lax.dynamic_update_slice(P, new, lay.pw).reshape(-1)
+    new = jnp.where(mine.reshape(lay.shape), vals.reshape(lay.shape), interior(lay, LUp))
+    return jax.lax.dynamic_update_slice(LUp.reshape(lay.Psh), new, lay.pw).reshape(-1)
 
 
 def touched_cells(lay: WindowLayout, params, nU, v, tv, own, pv, Ov, Uv, LUp):
@@ -89,8 +87,4 @@ def far_update(lay: WindowLayout, params, nU, v, tv, own, pv, Ov, Uv, LUp, far, 
 
 def tile_max(lay: WindowLayout, LUp):
     """Per trial (batched): each tile's max of log P(U|O), exact."""
-    def one(P):
-        inner = jax.lax.slice(P.reshape(lay.Psh), lay.pw, tuple(w + q for w, q in zip(lay.pw, lay.shape)))
-        return tiles_of(inner, jnp.max, lay.shape)
-
-    return jax.vmap(one)(LUp)
+    return jax.vmap(lambda m: tiles_of(interior(lay, m), jnp.max, lay.shape))(LUp)

@@ -61,6 +61,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     WINDOW_RADII,
     WindowLayout,
     WindowLevel,
+    interior,
     reach_offsets,
     sq_dists,
     window_layout,
@@ -374,15 +375,9 @@ def search_full_batch(lay: WindowLayout, q, keys, j, v, LIall, LUp, fill, cx=Non
     K, shape = v.shape[0], lay.shape
     ready = v[0] >= 0
 
-    def li(v, LIall):
-        xyz = unflatten(v, shape)
-        d = [(jnp.arange(shape[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
-        return LIall[(d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]).reshape(-1)]
-
-    LI = _materialize(jax.vmap(li)(v, LIall), ready)
+    LI = _materialize(jax.vmap(lambda v, L: L[sq_dists(lay, unflatten(v, shape)).reshape(-1)])(v, LIall), ready)
     if cx is None:
-        LU = _materialize(jax.vmap(lambda m: jax.lax.slice(m.reshape(lay.Psh), lay.pw, tuple(
-            w + s for w, s in zip(lay.pw, shape))).reshape(-1))(LUp), ready)
+        LU = _materialize(jax.vmap(lambda m: interior(lay, m).reshape(-1))(LUp), ready)
     else:
         LU = _materialize(cell_lu(lay, cx, jnp.broadcast_to(jnp.arange(lay.V, dtype=jnp.int32), (K, lay.V))), ready)
     S = _materialize(jax.vmap(lambda f: tar.saliency(f.reshape(shape)).reshape(-1))(fill), ready)
