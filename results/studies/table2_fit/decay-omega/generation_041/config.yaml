@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 4bf1c3c1022fea50ea47590275a4ccde981d8b4cf7a426aafb89d779cca67798
+  sha256: 9172a03e22483ae7d41dbdec561bd3036a5dc4016a28e2aaa516474283b113dc
 horizon: 100

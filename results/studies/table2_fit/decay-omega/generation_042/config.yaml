@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e01a888de6a00f96b8fa7cfed694f01dde624384fe5348dff1d7a16dab358cd4
+  sha256: 9e1d4d08d43db857882138f6155225a429a453500952f64aa2ec380d631a99ba
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 3c8a133587a63421d169ecf02a0bb7096847fdd26f2902c70c7b523c28e7b5e5
+  sha256: b76954d0ace5b3cae128e37f38cc5f67cbcc21f3da1fcacd6c8f1c790b793302
 horizon: 100

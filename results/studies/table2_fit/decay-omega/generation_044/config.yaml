@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 540f1a755ada260cda896a89431814da0f4f8f285fefbe1d9ecd56aa46d1c287
+  sha256: a2f4e5624b2d69f2c7de0372152b7a90a110dd18365e95cd862af94a69e2187a
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f65ce73b754e5cacebd66ef23f283c47c14e669bea58d8e7de9c996bd708c65c
+  sha256: f21ab6d0d7170eee75d1d999ca2dbe7440f1bfa7e413a8286d09a26eea4ddb58
 horizon: 100

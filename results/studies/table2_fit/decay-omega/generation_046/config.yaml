@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0741e763a6550e513177521cbb6bfd8b2f6dacbb84dabf399550fcfc3d05f36d
+  sha256: c83825f427b7e21ee546d39eb77f6f68959bb8c11a75a385faf331106dd75240
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: bf341243685614be8c2bc3231b9650aeb6bcb8ae1b6560627305b3e2c50ff793
+  sha256: d83ad49af8af0a24299b85ff9bf2448ecc9412e013f7e61dde8dc373788671e2
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 81c6c0ac09922b1d53a70fce72de029bfc19a8383ff58f692ad988e781a7cca0
+  sha256: 6462f7398cc8d4caf396c53d67ad42967f5c7e72fa46a96dda42314c80ecad69
 horizon: 100

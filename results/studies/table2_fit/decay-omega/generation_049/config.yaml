@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 297f360c9d2eaebc9fa84b7ea98b68a18e1a90707af5b1b529906387776dbc9d
+  sha256: 23599a354b111eb9445ad9e78fb623a507890e75d7d97e8e2d2024df83b9770c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 4cd3a03c3a1e177203758d56bfa7a0e6479ae92bcb2a92d6d76b3a5f9e9c2a6f
+  sha256: 5634974b23c188666b28232f53f30d5e0071407a330c3c28efbd0770fd750af3
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7c882df782f2062ffecb400a5889ac410d27c7b78b5c68da02c1f9349a481553
+  sha256: fa617fae8b20fb9f8b9ab1e6417b15ea4ad4949ff09c47df08e1fd4d6c857115
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5d4b56fafcd11e489d21513d4f0e80c70229fecda2193145cfb3a8999a0d5436
+  sha256: 7a87c68d8a087fa51d9ceacb91258e9a24d3f82759eb8491125d48eeeb4cdfe7
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a02001bd029fb9c019d4e51e3fa4725b5840633499d1f762f4217d5ccf5ab7d1
+  sha256: 6192bb0d1ac33227a834da4d5aef4971762c4be5a8b39a17d1454ae6d132969d
 horizon: 100

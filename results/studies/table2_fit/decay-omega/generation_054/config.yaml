@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d3dc32dd99916eecfc781dd747c24b3cd675e91a79960abc8405a2753128b885
+  sha256: 224ce1bc39f99629c7606a1cddbf6c681d50613c38ace85ab7ae86dbf3d6c2e9
 horizon: 100

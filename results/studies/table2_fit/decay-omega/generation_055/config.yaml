@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 85e017c1781d3c9d5edf1daf11329f5a2ce4a6108d5009f3aa17bb79dd60ad0e
+  sha256: 7b9d309b0146b74bee6e05c118e286aed17e6485693713d366fe05ac5ba45e4e
 horizon: 100

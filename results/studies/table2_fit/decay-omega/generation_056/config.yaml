@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 80bf23eea3c0f525dcec2610320b7a8a7e5bc4ce46c2e2cdb1c4aa4ff0ed49d8
+  sha256: a2dfacab1913d7accfa56ffde6c5024e5ab02e852f496ecbf99b47d7fdfefbc6
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 20393a14fd5c52983ec46bed2df1d3d95b4627946b535eae338e2cd0e1b3352b
+  sha256: 792bd71499e81ccdd0aa5a26f091f18d27da54ae9c501355483ea4cccbed2811
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 81d23ea44b570d20c3d3265206b2299fed60eddb802795e7462721012ba8e3be
+  sha256: 73846b2752a79dbaef08ffd25531aba945aa993f5fc0c0385fa7d863cb7b2007
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6ae1f2b90873ea0f8ddfb0bc072e3849db798924963edcf9cb7c2f471c161551
+  sha256: d31ef56821a558daccba73069664700686a00fca112644854cde291c4c2140c9
 horizon: 100

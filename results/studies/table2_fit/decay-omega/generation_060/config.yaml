@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1cf3c086836830d423d1e0e28fbfc8f8bc2b21dc039add090c642529bb38709c
+  sha256: 83786191050bd4c768f92c3b318ddf2fcf98926f98d470cea1050755740994cb
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e3c33baa91839ed575a3a7abeeefee12dce291034117aa52532d4482374330a8
+  sha256: 57817a0566bd4c6ac93a97ff91400f6e1b9dd6f2b1e0ec995936309998bfb15b
 horizon: 100

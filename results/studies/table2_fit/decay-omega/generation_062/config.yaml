@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 35860293766ed7bb0bed85d98b5489df9363a7626c7d7db47df49c84751283b9
+  sha256: 7e706a8445445c4cd6cd1c2fb3242a538683ce49d6c06fed1c7643e407b24173
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d898e16d0297aa7059a0fa04d8912a79a690feef2445e2b347e44936dc03cc8a
+  sha256: 40c2fa202d8a720e8851d8fd585d9973717e309b879023ca458621319e614e8a
 horizon: 100

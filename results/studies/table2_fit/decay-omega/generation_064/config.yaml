@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 50a882d5eb6ae1c7ee7c2ff8a85e0ef766081a1be21c27136a06157a650ba8aa
+  sha256: 79c8cb572537482bab7d4ae5f775286aa64d56f2e45fd08ad3fad6ee6252422d
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 975ea9b7662a2db30c4b7a0f098eaef5537d9a4ce3db0b1cec53a7919cd09241
+  sha256: 591652ffbf5a5a8b876f0bf60bb8f73c8be404aa667a674240e63d2ad066297c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a62b3d211b1c53a8160a71081eebf1757c160b1b8e7d530524860d9b7937e786
+  sha256: 9c3d2002b6d59f6b3c233c7f7ca432f15bb24835aa433f7d36ecfb92318129d0
 horizon: 100

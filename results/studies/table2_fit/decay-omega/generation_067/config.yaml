@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 487b08f7eb724056ce5d2858cd0dd5d1e216003d9e804c1deb94da7c65e5a57c
+  sha256: 85aa8bfd15c8896cfa360d5021353a72b2578b1b24feade5c15fa103f93b9b89
 horizon: 100

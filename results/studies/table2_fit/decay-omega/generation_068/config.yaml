@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: cf21d456f3654b1cd624a90e6be0d4c88c3f787d6b56f18ca991d852602afd0d
+  sha256: 2a8724f06e23149b00d8779db9c55f57882a29b3755c37bfb068fa418a060f1c
 horizon: 100

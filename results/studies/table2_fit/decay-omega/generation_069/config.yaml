@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0f0d7701f0d60db359fa35039bbbcd07e57f60f41683ce899ffb32460250988a
+  sha256: 05f58d18711b39b9364094aa22dd0d1ed8c34d674fdf52bc62ac69b5738b838c
 horizon: 100

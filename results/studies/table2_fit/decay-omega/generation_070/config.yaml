@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0dc9a4a8e147cc0477e4cbb221a1a075adb85c0517704f687209b6523756a344
+  sha256: fdcbea0a658dd5475a2c3a9dc818ad50241b62a63e0dfb38c735638686a6529b
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 76e53a86470fe753b2885becc4362e3c5377f08c6cd461713cd3a006bb1b283f
+  sha256: 1f8798dedd21717a0a750b9156536b1f86fc90d1bdc7ca6eb370f8c7bda9a390
 horizon: 100

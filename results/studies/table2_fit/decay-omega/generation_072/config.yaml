@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7135acf4710dc05e9c24b5b41eb62b0aa09c8f7ed7ed1427fb90378350ffa9d2
+  sha256: beeb55e59eea60d688d04511a18ec173801e24dd9506bb11c22587cbfd9f6fd3
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7b9f674a57ad5628da633b3a8b59edcede1aa8b24e8f7883166e940dc5ba3829
+  sha256: 89a8bcbf0cabc1a008d5ac8ccfc9bc8a4b67a9f6a29127df96114c703ef1f21e
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5aafa6b129df7aa03e32d3bc7316bb90e03bf78a65efb8cc56c590b19de1c1d7
+  sha256: 8cb4ceae3303da6f0baa02cf2ebca85d4fe2adb9d1cd69ec9147e93de49a446f
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 9af853984be4c1eeeaa58cf52d80e6d093d0913b2f38df99a3fd641ad1d0cd89
+  sha256: 92154f800a70f2e3694d9e8368155b30706118a216742163cc7ab006d27c5bdd
 horizon: 100

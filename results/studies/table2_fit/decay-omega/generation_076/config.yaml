@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: df763b6f6db946705b6c0a45a18e81529a53949acee943ad0b7a09759f7acf5c
+  sha256: d312ac80b8c3521ba0cfe32ed3790e90ad3de1e7ffc14182e3318ddb5ce5c87f
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ad2c91e90f78774766bd36551d04ddafb019aca507d25732b6eb6d1fa5a167e7
+  sha256: 12cb280cb5d0296166d3187965a7905d3fefd754fa840eb54d3b790b8d4e3f64
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: b1e22f909d78b429a48c9dce68328cd53021cfe2bc2916e38d85581574c54462
+  sha256: 59b11a43099037dcaf32a4965e6ef4eeef47efb4d40aa5ef5497c44d649ff7fc
 horizon: 100

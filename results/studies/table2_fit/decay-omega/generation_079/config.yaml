@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 223a41c85e861340e6a1cc3839012659df037e0b99795a4b9b1d9a427e3a73c7
+  sha256: 6e962191d37572c33e7d9d6fe436af9bbcaf2c11011d7b6470c6b1cdab12b9d4
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0e95c7ac0b5fb4696531b0bd5fbe7661d8d5ae542788b5265a160dc43f140a58
+  sha256: d6d8c5c6801956339ad32d5886406c5e6445f65dccade561c3b1b8bddc7efa00
 horizon: 100

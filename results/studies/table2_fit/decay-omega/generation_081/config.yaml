@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d3d7b66ee84fb9b96c23ed38c10cab0930a845326cc8a552fe42a21d22eed2b6
+  sha256: 8db668c895fad0b9408e5fe89192f947a4c830863ad80e3f039a10acca84d14a
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 215caa62caf3b1d2ec874e7344941c484017a82d201c2366eececb043585a208
+  sha256: 49991d4bd02bbbc51e7383fde93ba1d5a14d21f8c79ff5efe16e678208403f92
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: b48091a9ccd3625ccadd8f865bb48e10d4eb8c0b5e8a6a7286307276a493f2f7
+  sha256: a4e2d5c47eefb0882d9138fca27705322af9253c45cc2bd997ce3ab573d81b46
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a1c33f83dc30e06338e164f7822d297eb3fd6676a2c7cbd80a359d454394b310
+  sha256: 17125d4fbf7c674e295ab2f9fd6e0f50335211c675a94bedd56d947b1d62c4d3
 horizon: 100

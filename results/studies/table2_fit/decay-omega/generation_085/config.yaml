@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ac09101ff6f8ad169ede602e92c1ac57e82e0ed4b4daceec47cce49ae3fa68eb
+  sha256: f27d704635c7ac213f925569df634db948cc23428b3eb160c7664e77cc668373
 horizon: 100

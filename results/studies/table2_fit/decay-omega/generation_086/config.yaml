@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 28178e1ac873a3d428677da499fcef8945f376b9c4be2c60ecc2c10bfa2f0173
+  sha256: f97603117b4745dc1f9dae614763ee52b6374b5a79dece84bb7f3e153509697c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 47a78687dd62033e343799d3cde5ca72c2f8aaa75987a1eb4bc9f761b6b9b74d
+  sha256: 085e0b2e5e8010c7c2bd52621126dddcc0011ef65f7af803d1fb949ffd6230aa
 horizon: 100

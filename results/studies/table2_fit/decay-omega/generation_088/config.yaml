@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2abf04e63815551ea5ea8bdecb5e61ca0e68ee6f64934a190975a4da7a567faa
+  sha256: f2194aebfc71ef25078efd786f9d871ed71497158b2c4682ddd7c394bb3c0346
 horizon: 100

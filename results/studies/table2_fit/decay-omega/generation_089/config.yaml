@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 614b749ed3aca9b9ef6893640aed047c4c1fd218bb8454edabce308d7a037110
+  sha256: 6b8644f6a448b62a7c772d6e8b80d13d3e314f06f50ff0afe4a34e682583f013
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e9e8ddaf1b7a346dda2b3300b24d5d9fdf0a2aea6d8d62b94dd10638350c728b
+  sha256: ddef54335a67724e7854cbdf6953d30c912e27f1b62c552c9d1a85a7e6a56a98
 horizon: 100

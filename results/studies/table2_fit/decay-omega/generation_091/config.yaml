@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6fbf8fdaeab8d759b15d5fdd7a3834267a1b4e0e12f6c5e5aefd85eb34bf7788
+  sha256: d1af6c811297dc66f5a1558eb4b897ae8c42ed9b4482a49b78b279a461db0af5
 horizon: 100

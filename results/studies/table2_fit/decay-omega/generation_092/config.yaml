@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a5049247470d41f1f137f92d2745a7176022752a8c6e08b8cbc3c282b0361748
+  sha256: 1ab948c1cdbb8aff31765109ff110249f990638e28903575a2b49552d592b8b1
 horizon: 100

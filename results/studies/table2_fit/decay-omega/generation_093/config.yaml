@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7a20ac2d49dae5113f68206467868352ceaffb0d49f0c48907eea6af2933b44f
+  sha256: 5a2b617503909ddcb740543ec9426e70d26bea98955b296e16c6b110baa80bb2
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 74b0bfc9a1561f1dcc2bfc785c18b45f28514fe0ec0421aeb695e2f3c8a5e54d
+  sha256: c995b39caddfdeb388eeff4a155b5484fc554ce5552e0e9bd0d33673df58c070
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: dd6cb534c05f8f51ecee087c423524ae4c5e7dd1454002c587bd0a8906e856c0
+  sha256: ec9daad22fa215935682ebf986958dd3afe0efc1564f29f3fdc1d887cb25bcf6
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a83185567d30517e6026206a925baba98ecf837f15adfb6a1ceb579ded0b56fc
+  sha256: 557ed5bbe1560e45be08255ab312bc636497523ca1ed73e04ac7e61c9ced749c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d610f3fd81cfd44a77b3e29ca6fd6011b6aa35950667ede661f3cacc13da4b92
+  sha256: 257dd4f735eb7e26ac51f36e51aab3872a2e71cc8bfe08ae47150ffb46a3270e
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 590ca106a3553e6808c454ad17d67118e54094aeddd994f289713b42815bb23b
+  sha256: 98c47dca202e9dce76f74ce4079cbcfd0bf32740fd74fa2e544e2f6376ad991d
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 80f91c6dc7182188770cfe02eecc808b6ab62dca0489288464310324be17adf2
+  sha256: b6b7031f2bc25028e47ea73150853cf8af4d73c173ca77f5a1b42352421c0c9f
 horizon: 100

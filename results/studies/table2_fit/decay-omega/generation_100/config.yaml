@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 742c24bbfbfd96b4f2b1a7906174df2479831e7360f32e99cd054a7c715f4843
+  sha256: 05cdf068af24682ef739b654ebfc3f53758ab43897eeabf1560e71d8343e6243
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0e177138eaf77aa6980709bcefe7a0ca1b5cc4e65ed424239e1af2622094d356
+  sha256: 35ebb6a599af0fb515569420a72039efaa81758fc1be7a2c279ca50a7fe36a7a
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5144b4e9ec9f85585bb4d5a119613b16980f7b243c9353c6a356ed14d9edf476
+  sha256: baf1ff4b55b54bd99ad999023adbc87e2e608e6538632d8e1324bcd576175a9b
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 18af8e6716c893028813cff74876c84b70f22aea4b4c9d76988f14b77dfa1719
+  sha256: 232a6e706601c2191d9963775288fed92834b80bf293118e9578dfd39ded4d8b
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5d4f584890065b8d8e5a42a130571b27dfd094d44647fef7322925614a56da88
+  sha256: 6aa1dd05288a7d5c5036f7fda8ff8532f38e13e702077951c0b5c3e1a4ef44bd
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 728a434b578df588dac39f5f77ff55b5e91cd4e06161f90e7ba6b941b3e686e3
+  sha256: b43a5cceea148c6a1243621e96db8929223bf08b0b9498956a784fbc37c13809
 horizon: 100

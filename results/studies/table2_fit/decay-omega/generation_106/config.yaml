@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1391f9fef9fac6e2e5cf498e5a9dfd25319cdf90bbb1a0c92d3854e9615ebe2e
+  sha256: ffe5486cf3b2298bbae63cd104b363563cc61bed7d5dfebc4f6e348b899ec52c
 horizon: 100

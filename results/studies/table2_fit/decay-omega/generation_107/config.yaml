@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: eab804b352708026d94c39cb6ace39749b994c5eae051892743116004320521f
+  sha256: 1e0b78e76fe0b8196c75773548af3e7c6a41da54d1521414459f53f53848574a
 horizon: 100

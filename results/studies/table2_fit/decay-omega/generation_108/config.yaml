@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a327d901a960a7d12fa55bd6e4f47dfc43c695a61f5d4fd5c7e2efe4322a354c
+  sha256: f33eaebee856cb8939b4d0f63ca795849c6da4da249cbcc9c5021b1f576ffdfa
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d9f2650981c4fae1196ff95276669cccafbe21bc2063d160785c4c3de1cf3782
+  sha256: bc9fa19d20eaa4c863a45fabe41a8f735aa8c4747cf07a38cade90b0d35893c6
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6d2460cadbd2996b9cd90e840404cea86aae73a1dff8402cf1b1a8886e9f1820
+  sha256: 6ae6bfce98949cf00e75f617a6fd2a3a92403d7f03bdad80763c279ed252bb2c
 horizon: 100

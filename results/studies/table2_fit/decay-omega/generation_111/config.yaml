@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 83f0d93a3e3af613d3b898d060d31ef39ad62d8f96b33fa073f672d896a85f88
+  sha256: 27db563203cc6ba2f9bf4b65eddb10a07fc96b4e8b78d09844b9520bbd9580af
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 002ce5220618b390c249a537acfd06eb963888d38ba9b066105e48d7b5677528
+  sha256: d455523cbaf4d414a014eac3de1c306edb2fe0cee8e2a52bd13fb4f3f67dd9af
 horizon: 100

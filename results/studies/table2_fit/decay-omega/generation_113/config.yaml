@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7a4a2d44c01fe9cecec3aac0e47a325d8eed1bb752283da0656c7318b242143a
+  sha256: 335c0187c7dbccf478b9faac0178be68c55f67ab167e5bf5d226be570d6b979e
 horizon: 100

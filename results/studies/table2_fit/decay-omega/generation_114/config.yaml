@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 11139df5361e7119c18507a5fb4594cb577cfb69d602ee12d4fcc68e1552094f
+  sha256: 3949cc100e00721c046e53ed52b601d079084c5e0efafbc21d30c062b95df88a
 horizon: 100

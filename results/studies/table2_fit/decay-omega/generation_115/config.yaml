@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 75aab403aa9551ee9a0d6205741e8aa699347dfa58a070983dc057f83010a44e
+  sha256: 60be099dff38870306fd18f56a9bf74bca97b5cb1ffddd3c52638df1b53b7cee
 horizon: 100

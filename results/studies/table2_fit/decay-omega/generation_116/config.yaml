@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e378a8e078862c3b042e7d9d9e463e331f2c7bacb55b3d0213f170e45872bec9
+  sha256: a9a4be267100b5edde42bd5e5e8bcfbf802825c192a7b79e0ef7dd5bb45a4004
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 770f0976119f8ca4e1316b933c6bd787b094feb298d8d8af91c1f353800e2f3c
+  sha256: 9c8baf18aed12e411deaca2276baa5b310cf2ad9486c4d96f59ae4ff1a2c491c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: c1e342f97ae760fa8be63a8cba68bd032903861adaae4db394c0f854d45b6601
+  sha256: fa4279c5d123a940202a261a5f8b84590271accd73819e5c051783c2a12a98ca
 horizon: 100

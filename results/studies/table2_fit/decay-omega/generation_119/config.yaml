@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 60dad6d542df07b3e026d316f6ffce5de4f654780244f1de4f6d1b54468dca80
+  sha256: bebf6829645eaa3656449e1dd647d4c5a4b1729d2fdf9c399e6947823cda23e7
 horizon: 100

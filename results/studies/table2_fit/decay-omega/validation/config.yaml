@@ -6,16 +6,16 @@ materials: default
 trials: 1000
 seed: 1
 sweep:
-  alpha: [1.04263]
-  beta: [7.89354]
-  beta_I_a: [0.256075]
-  beta_I_b: [1.02778]
-  beta_U_a: [2.17385]
-  beta_U_b: [5.81892]
-  beta_S_a: [19.612]
-  beta_S_b: [9.79598]
-  stop_coverage: [0.372429]
-  u_sigma: [4.57587]
+  alpha: [1.06223]
+  beta: [3.39447]
+  beta_I_a: [0.988785]
+  beta_I_b: [3.47582]
+  beta_U_a: [2.29768]
+  beta_U_b: [9.99278]
+  beta_S_a: [20.8396]
+  beta_S_b: [9.79142]
+  stop_coverage: [0.369994]
+  u_sigma: [4.79107]
   reading: [decay-omega]
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1ec128636a30f97b311704e54eccfde1a10b5bafccbeeb52809a067376310778
+  sha256: 1871993c847f9d5fc79070ebab83505a14b1f14cf2e33e8a92ee712d5edeeb5c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f7f0f6315d498ae6361a272248095c20cfe060d836b5cd81a4ae2b0af7e893ba
+  sha256: 4f22ca99e1f2789a6a99dbfce1170c3a5ba8fbfb01f92d354e930831b73a99cc
 horizon: 100

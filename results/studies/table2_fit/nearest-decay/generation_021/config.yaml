@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 16c4fe7f4532936e1a51c3e74d84253a369307dd8463c99532880efa7ea44cf8
+  sha256: 860ad7df3b0beb94de55a25ca0044d2246e665cae852240dd868fd2bf55d7207
 horizon: 100

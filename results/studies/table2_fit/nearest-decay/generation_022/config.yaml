@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7f36126d8964656a77dd29921913d16a879d5be1fb5054543b240895d23107db
+  sha256: 67212a8fd7d4b0e79cbea7a2408e6e9cb75efebbc920ff68385635c059a41f78
 horizon: 100

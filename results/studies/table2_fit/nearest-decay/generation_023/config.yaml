@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a1ec0e6fab15ba86f83d3a92e5d2814b9a92148181122bcbecd3582f2ebd6dd0
+  sha256: 572311050714c58cdd751b1c6a6dc19e45b1ddf1874ac74ccbb8f54b787a7562
 horizon: 100

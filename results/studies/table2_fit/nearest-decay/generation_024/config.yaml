@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: cd5edc8b11b8f56e0e1ee849332185a8c84fc6ed2d8e45d6acfdfef4e1b138d7
+  sha256: 617fc1eba905ba753df3f5cc6b606b679d50b4683e9ebb784f3c319c838973c8
 horizon: 100

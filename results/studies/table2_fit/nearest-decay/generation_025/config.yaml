@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d619036f88b4daad7f9b752808a19d9efa1eace17f98d41daf251015efff3104
+  sha256: 000c5d8e078bfe85a7486e23229f7ff051cacc0662b8375f2149535dbe22fdfb
 horizon: 100

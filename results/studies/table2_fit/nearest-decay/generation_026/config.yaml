@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 72a9b417c08a3175d447eb83607cb3f77cd5ad886c4b300e131f39fe6c62cc8d
+  sha256: f372afa5a62d35fd87287a1b6cfd45f7e89a1870f83e982530145965062372cd
 horizon: 100

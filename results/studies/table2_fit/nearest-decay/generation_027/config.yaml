@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: efbe9aa01f41e3daaa5434d7ac9172659f50db0667a0cfbe7212a906d16e0782
+  sha256: 35fae1c7a7f5df4c30026746f0b9c29d4922f6cc8756f2cb53a204621c39236a
 horizon: 100

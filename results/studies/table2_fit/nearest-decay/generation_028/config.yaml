@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e057c327b32f10c49c3a2ac4bb11a227e6a28e8a7d7dfd70ab880e092a5f076a
+  sha256: 16a6c63044cdcc9bf31a162d3ad4bb39c61a44b823511253b13834de3edd7892
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1a4b5fe01bb26d5ff4b9338ae982030342a07f143e2bfc0644d456cdb324b0fb
+  sha256: 2592836f78cf09c31dcc647fe07e9b4ed3eb23904e277cbbf47a6b46c2a83e02
 horizon: 100

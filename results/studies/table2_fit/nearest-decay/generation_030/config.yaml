@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2d6020dc9662220ac9faa532d2aca5c2574801a80a895901bd8534fd8fec9fd0
+  sha256: 620c6efa3eabc6e6ca3a9af11697122601b0db6a943ff2f7d2d7b35369762917
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ac416f256f10838237fa37e4c83173dbe528bee8e3979e4f17ed55339fd94b0c
+  sha256: 0cc5170df5e17a0f1a4f3cb4672720fcafff615be88b3689ba3736066dc5b5ae
 horizon: 100

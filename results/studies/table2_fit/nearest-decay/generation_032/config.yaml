@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 77300901be858b2364806b1d4c16966f1024c80c5820126bab82f2bf790d4b5c
+  sha256: 833ad4970ab3cf5fe94057a129a0080314bbc42827e5858d966ca7f5f5a9e8a2
 horizon: 100

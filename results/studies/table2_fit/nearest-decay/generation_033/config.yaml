@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a46ad1614fe74a225e651785f28b04627ab2bb02e63b3c6d212235879c820982
+  sha256: 53ab468951be5790497b572ec5b8cf03b9518bed6dbd7a354b2781e7fd0731c0
 horizon: 100

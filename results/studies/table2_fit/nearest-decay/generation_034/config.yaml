@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 4e59e6c2007c6509b08f3ea430a6ab48bbe5727ff37414578475b2436b87c20f
+  sha256: e2dd60625f7075ffacc2eeb0867af3e8189fd71c85a1d428592d7d0a0036b8ed
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f03eb3c73a6251f035a55edfe72e16fa06d3ce2d34c6e0171e050157a8e9fb88
+  sha256: 25567ea0f2edb46e2a4827387a2432b1409a9f48e841750d197b5f30830f8364
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ead363caa61c14f8e42768ef2b6344f1628ef81ff3e96182bd821655b643d9b8
+  sha256: 06b5c0ef9719b3096f5fb9031a4c115d634953bfe149eb62aa8601cc4e50d7c3
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5d695c9c97b9c5167afb8825d21b772ae21ce3bac53803cb1f127fab2d6377da
+  sha256: 45ca9bcaf0f0b0468e834c8e0773bbdb40838099f40de5740a3d550b0e1c8fe8
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2c1449866f68801729987f785eac3a3fade52a1f6fa1f8f2f1277783e18949c5
+  sha256: 1a9a5603a7469568e8c6fea2401da20cf9284bfbaf76f64cdf3bbeb9fd37cb60
 horizon: 100

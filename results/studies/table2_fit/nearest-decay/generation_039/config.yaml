@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ac2d258463748344389dffe45fe0e63e9d63755e59fb0cea350aaa6589dac367
+  sha256: 21d1a5882d32707270a46690bb47ff518cec2c2fd0ef09f302a660b34ec171b4
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f53026d3cd78b55bda7e1c003e460dd8b819c424971c149a9ec08c96dd0ef095
+  sha256: 7c14833c02ae5fb7260b5df91d00373f1409b16c8e3846f05ac9024ede7bae62
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f888f035b9a4cf662821f4c5f67c1133453897fe3254b2b66e4c9d405b5f78a1
+  sha256: ab35f96776f01bc6ac936ed80944762e092c951390fa2f7b031f7df338b4d690
 horizon: 100

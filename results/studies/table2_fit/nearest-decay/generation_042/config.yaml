@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0f9c5af30fc5741a872aae3123460ac58c8b369b95b48b0c812e446a1937d229
+  sha256: 619ef099ae2331ca210f79f5bd2171ed45e5d3d575534e72695cc250ebda80a6
 horizon: 100

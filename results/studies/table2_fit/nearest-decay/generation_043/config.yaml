@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5dfe02c5954dd7ee3ac1e62bd14b1c88547b035d499b3ab074d90b861abf5c1d
+  sha256: 912e14534e8548049822de99d4ed103074b848b541e589aa21241617b8a471f2
 horizon: 100

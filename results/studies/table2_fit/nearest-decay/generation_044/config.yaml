@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 70e35719a2ad94001dea8249ec9c40119784a260b03446d0f82ea03e6afe2776
+  sha256: b59bc064526f2226ccd593828678285404aa29b452933f09d3304530ba1fe26d
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1e279ccf9af0243c3df270b40027bf05c852b7ef7f22955b81f1b9afc9cc3512
+  sha256: 407017a6ff15e82a0cffd8e7e41cf6d6f9a96f0d2e9dad1875712deca72a60c5
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 17304021424925a22905e2fd9307c38ca4c817f790d027930498b4b602376e56
+  sha256: 6bf5a3ebe261224e7ea1619e8b943199f1df9da4e039c970d143e3ca0cd16bdb
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: f6b9acca9016969d9236e38b4c1153d6d8e05cca50db7d5056a886fe98dfd5bd
+  sha256: 95a3930e1e68cd684d76881d5220d7f8b0f9a58a31a276035ffc6e4596186868
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: c9abb236eb36efde7df177a6c78bea04a45a6b0de979bcc54de8bf45e1cfb2a3
+  sha256: 780ae0ba7996ad64c5ee9b7b7493f8856de3790d42105de12ed08f55f6d124a0
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 7618d136a3474de21e93dd43ba28f31630847f83796a29d5269f1d2d319b6489
+  sha256: 3da27e98d60603b845f2822ebfd2f3c5f5f23cda38271d180d89dbf15f0b775c
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 9d60a55406c445cd3f1d7c03ebbb53ea59385e3d467ea9de0b2930abefb39cfa
+  sha256: d30d891155348a80baf92a4f3d0ba31734d1528b304f24b921c7d138de40b8d8
 horizon: 100

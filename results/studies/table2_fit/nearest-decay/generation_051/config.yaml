@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d1b7434ac21cf7284e0f122410d28e776a91b78b5b231fbb4e4ec73ceec3ae18
+  sha256: 7f8ff86a5b6c8c6c28f655d42595f978f5bda6e170595ad65d92503740f303de
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6069982f915b119697aa8c9aa11928c1d1350f424eb78822edfc7e3a23c86a1e
+  sha256: 30f75e957c81cd686f5102002abd9ea2f19515b3fd12afa0e9eecb85f78c596f
 horizon: 100

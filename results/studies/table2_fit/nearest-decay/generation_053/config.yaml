@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d1d480a0edda33834b35f7b6f3eb7c852e9de38904b0d5660054fe4f709d4c60
+  sha256: e3c7b831f9724b91f364864922410c9e4308b7f2d55c794a071bc1c6435ee720
 horizon: 100

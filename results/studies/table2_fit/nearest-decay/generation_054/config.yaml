@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: fe8c4266d867a5a9aef89c736e25ed20ad778da1c552605afefba2651b8eddfe
+  sha256: d6d836d4236cb17875bd4c89e5ea5d5e4b820ad005289fd72d50ed1ad8450877
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1d09f1bec76413752f370168260a3e30bd79cc6bcdc77c6425ec9748d98ef991
+  sha256: b9d10eddf2b508fb8f0bc163b24309bb07907d6eb347cce804583332ee9904b3
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 38b6c6f06abe3d1780d05d46eef8a5bf2fc567985408919d38c7f77f6b817c98
+  sha256: 4d80ead9d436514b5d6591afcaaad7e06b259c2e7bd40da39a4709b9cfc4e955
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2eea84dc02a7b1218ff63f1f8466d903e8df03e97f286df0beb3ccb44efff795
+  sha256: e2ed3119875db65901a5e20c2521c35ab01a66f42ae8a5502573cb191043e947
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e38e4144a8a18ea4c25c501a9473d6ccc927d60a0e1080daebcf5c4990634dd7
+  sha256: 0d0939d67b86e16199ee8dd86ca6052fccf18528b70c97d103315c4872e422f5
 horizon: 100

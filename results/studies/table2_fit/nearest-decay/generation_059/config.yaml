@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: dc1b78f5b26e00caf79a6cc0bf348515978e03d167be07d500a545eba27170cf
+  sha256: c52500cc9b16b405e365ce960d663288df4529a3fd09158acfd583eb1d409f95
 horizon: 100

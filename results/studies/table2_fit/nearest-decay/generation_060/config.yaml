@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 15d15d12009c6b5ba49607d5cd25afdce933dbf9249986cc09243ff81acf71ee
+  sha256: 3e08140af2bffa5e1521794664932ec2033f2a9605fb6f079b60c8842c612683
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 69beba7c471785e087198632dadc094a4c957ac6d84f9f92d721d70214478236
+  sha256: c87152847250920eda7a25cd38a63e3b5f27ba6be8b837a7157a760e11e679d5
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 4315a5998d503aa96de58fe87aa0bcb9381e14ecc00ddadfb7531c0788d808b7
+  sha256: c35a4690f72a9c52d9d3b5ed9c5a49f674832562171facbe6b341d4641ce614a
 horizon: 100

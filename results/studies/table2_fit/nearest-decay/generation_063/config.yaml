@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: fd42059c923e61be6c2e78af7819b45566ce0d31b9f27cd745583e029674fcc6
+  sha256: b4bf08a1d569c7bb2151e7d3ffe1c04c4204995091231134fe410c42b7342543
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0c2cf12b49b686bde072f80d3609383900a6139ff18461331c2bfa144e79c582
+  sha256: 86d1678b2e24685158514d6c6afd6cf577106676355dc033069cfbb1ebcc9117
 horizon: 100

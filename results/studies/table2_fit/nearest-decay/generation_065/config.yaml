@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: c7af94b82517aec8d5dcc9e7552db6942116d5b77e822791d3df408b257c7aa6
+  sha256: f3e6e20548245f1bac79d431a1d46a7a41b8c29a59468b9b98bab67b387dda29
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: bd24e8cd27b04d33f4f2d3c7322beab1d326d0dc2913baca5f72c41509f582a2
+  sha256: cab95a828175eee28edb9a4c598af2f455612e9fe33d633bfa06579d4bfc1d93
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 3707dbb405e2462c502dd523866ded3e1e2ee46f741dd3a5bce9dfff6d18337c
+  sha256: 7cbdd07866b2c4b0ccefe10e8746c61a565da477d761f5c470abc0aa7fb8b1df
 horizon: 100

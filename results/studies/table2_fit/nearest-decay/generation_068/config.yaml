@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 3a2c50da8202fa0b153c2efb0064e871ce594b6f84a382a3d3c880d71bb4965c
+  sha256: 33e85c6cbbc845088d0cac2f4c577e30d69d523153942b61a38340b76499ada5
 horizon: 100

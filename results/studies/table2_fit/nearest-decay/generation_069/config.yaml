@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 9f7a4a306eb4e8d0939c79dc0ac19c86a4e1182ee21f0354492d7dfcf7a2757e
+  sha256: 375e963bacc210760a2bae271fdd36aeafa267f2e001d71c330f29ba7d3e7921
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 8295aa5e535fccdc2107daa11e800933baee66d51301a892cfb2117c3dd95738
+  sha256: 47e5dc63601674d93ec34b94754e13ff4c2eea41098631641b3043eefa5e8f2a
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a487ac532dadadbf20a3144e884eb382d2d25cbd3286e0c8a16d9066ecc098df
+  sha256: ae962bdf42677cca476e37c151c2cd89460e4e4b0b6696f3c227e40c787c07be
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5c75798c31ec44e6ddb5dbf4d05fe692152f932f8839007efdf26f92e32b7c87
+  sha256: cded770548e60769b33b0d4c1e1824253042438b00d96274dfa0b8ba9d069d10
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 60e9cb77c4ed4cde7ce48cabf738465c8e9e8e05b7aa379955f7dc65c1cfe0c0
+  sha256: c0da4b244bf9639e951e5a8f66bf1e4f81269510c0bf6858c3eb2ce328583288
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 74f671b43fde9cc9bd0ccbb7c9a105657587e78fc70a657df1a7e2a710c2eefc
+  sha256: 64a77830a8dcd2e23423a5de5c8ed7982a1412c5059f9c844e3ac26b4fd3e387
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: da60eacd30a4342e93e60d5a659592a931f42c57c0386c66b77da331e02f635d
+  sha256: 067d20fcefcf95bed15e2b72a4022245a50fe16771b3ce2a73ecc334e938f7f2
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: b43ec7fe097e16b1babf4626d87e04726091292f08af13aa0ba7bd303b9ea82f
+  sha256: 895ac5ea544c38425cf6b08e424af6c8e11e747612c28edd6945a9f6d94e0b40
 horizon: 100

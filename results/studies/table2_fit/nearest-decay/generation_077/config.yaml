@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 9558a754afce36a2a96eca1b3ca4c6bd052434e1af14b8a46a230c58c7dd913d
+  sha256: 65245e2cc23ce0f0132f6b2758bc7ebd767630c0f1174b7e36355b0a718b33d9
 horizon: 100

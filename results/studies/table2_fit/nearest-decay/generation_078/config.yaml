@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: deaa040810dc0f2ba59f215f102114de69d29725a0f798df4f6b2a00e09391d0
+  sha256: c69f4dd8169611ceeb56c93564affd6ce2692556d2fa2110ba024929d5fc1496
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ad5ed87eaa29747c8fc4e831063b3d6f92f38773e5c7cf1ea0aa7ace97b2d9db
+  sha256: 361e9a9739aefdb3b43be20f835f5a28a351ec25ad58c98aba2a8091f4a2c25b
 horizon: 100

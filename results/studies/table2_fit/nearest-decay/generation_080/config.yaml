@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: bd1f85c22d3b96a669e4a65c7af3ad5a70845692744ee312489bd4f1a2f816de
+  sha256: 20e4b54f114cdb7467f0d148121f81527c6f318b5def8d55fc586edef0ef3688
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 711d84d39771afcc9a8558c15bc26553d2e104cc4ea8ce7ec7853ab9d178268b
+  sha256: 4998218ec1e256c5fe454710fdd81a14e07255eb46c0511760ecb65f735dd959
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 632c038a886613f997d09954fbd7e213bb1446c27a5d62b9e9235dc7b9240f05
+  sha256: 3e69133b54eb21ddc04004ac9885abf918296cc873fd8a7c3e9ff77ee914d66b
 horizon: 100

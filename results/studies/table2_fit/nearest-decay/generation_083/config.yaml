@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: ce78146df152287b57cd16276fc7ad3a60b16026b343bbf0e0ceb4060d1c37ab
+  sha256: b41e3c019b0dbca69bd448dd70517e6ff6188f2f79b0a6bf7aa59d4b11f250f5
 horizon: 100

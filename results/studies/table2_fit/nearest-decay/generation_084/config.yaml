@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 10ed8f06bc2bf46b5994345e18541697d7fb2468ce90e72002a22c0a3143355d
+  sha256: a7042066b4680a3bca2fbcc947d13be0b8ccdeb03cb4c95d8a75ad2de5827565
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1493a0e0e9e168fa21937593958011fe8ab438797dc4e92c2450845df6e17608
+  sha256: 5e261e4a5eec8d75063ab4d34d76ebe8cceb0005ab3abd5a7e8df763472035e5
 horizon: 100

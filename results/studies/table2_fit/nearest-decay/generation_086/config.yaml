@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 1cd01e25b9529fef3817715c131d9e0c820f1e651e1c047a9ff57366ca9b6b51
+  sha256: 2078716c46095375a527f16e18aae9703f94ce0f750dec728338f57efd8fd45f
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 93874ea4b043dfab961932b2e2823a35aceb511bfb8987777e4e13deb155ea18
+  sha256: 3f495745bfd022615279b3d20d1acb0c4c6728c6b72c252550ae01f3e12bebe4
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: fa15ba73d6be0d303ad22aef8a7046cb40ca7218ab9aea8cd1daa4700f0a830c
+  sha256: d4fc1c17c3e7893d914be0218bc7880767ef65315ce41e156cfbf1318c93656e
 horizon: 100

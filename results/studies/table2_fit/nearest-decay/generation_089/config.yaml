@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: b1792dd2ffb3a92b0732dc0fbb94e177023c4f1aab530bd33cdb2cb03653b0ab
+  sha256: 9180ca4e6251d2ba4b9adf95234829671a30fd2ae2e1f4a513cbe59ea7d7bf45
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 8188eeaabc3753961631e5030917fc696e34523c2f91b83925d99eac138c7ce2
+  sha256: 9d130267b34eecbf0a41f0c1926d607144623642a69ef1e645511ed2badbb00b
 horizon: 100

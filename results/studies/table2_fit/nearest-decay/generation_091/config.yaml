@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e553f1b891e5b18443a189c8fd2de39deba371736f5babe0d0efb03997095db0
+  sha256: 6b020bb5944761f588d85e7bcea565194003e05ab826610c30ec662e0988485c
 horizon: 100

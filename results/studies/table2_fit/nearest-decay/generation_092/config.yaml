@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6b0367fb4b1b004e57c9b3c150e967b88c776d6fbcb19c37458223dcba252539
+  sha256: da1539e990bec2ee8dfe05247c65c11fd41d1cfd563e52912bdad79ec3a7cc4e
 horizon: 100

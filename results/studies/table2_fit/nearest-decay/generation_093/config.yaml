@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: a09b86d287cbc874f571ea8e451b09c02b3f2fbb2b0bd9b79640bfbd8b546b8d
+  sha256: e4abd06fa3cbf1136dbcf28bb0dc9e798c144bcf63eee8063d15a6edae55562c
 horizon: 100

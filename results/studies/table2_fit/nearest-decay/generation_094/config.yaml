@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2df69f5fa4890ed52767bc868c7e5050fbe8b39406b63ee0ef57c1f797d8984f
+  sha256: 081893637fae23b5178f190b8bf712695a758862297b5541addda89ec5146cca
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 37f5fa07c26506923ad866daf0973d09988e87b1e85cbffe8ae7f21810a88ab0
+  sha256: 0142486e8b4aac14706a09b8d4e3118f0a4c32c6a6734438592eeb00e34ffadf
 horizon: 100

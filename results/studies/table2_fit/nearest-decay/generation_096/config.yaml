@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: d97251f58b8f0ca5be22f21cb16b3dd7bc9751b09106c0b829dd113bcc432526
+  sha256: ee5635bb661a895bd25fecaeb0eb49e1636ece1fe621d8a0c2548dbfcbbff265
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: da4c628524276475a1e0464a42e66598185d49c0aa1313d4e8695e5947c60e20
+  sha256: 5ef1c90ca2eea23d45a961d330aee9f1564bf3e3d0205b69934e21ba5b0c2cb9
 horizon: 100

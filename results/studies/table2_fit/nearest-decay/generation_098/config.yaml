@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: b72f7e333dcde095785ac76ab176eefa3cecee4ef2743d0164f7eebd362d117d
+  sha256: 18a7b7cadb107001434e3d3bce7449b9ff0458bf77690e18dd8ba90d5b5901f0
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2a72164bd4ebc2c2bee6943864c8e16f8cba871d499865efe91df12488d67d25
+  sha256: b79be19a1fb51304073b42ab1c385206457263130efb1e61fa66f9ccf25af395
 horizon: 100

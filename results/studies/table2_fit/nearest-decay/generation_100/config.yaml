@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: c4545206da78bffa2b707a88cfb9a5fea02a1427ff77dc756f5c82be057d2775
+  sha256: 3d5b77260c1866187e22d42bc5a8572fa5beaf1923aa0f31aed8f55ea24b12bf
 horizon: 100

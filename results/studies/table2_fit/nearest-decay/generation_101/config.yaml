@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 76f2a6e8f34aeb2f5e67539894995a42c73816812ced05d2606d3c1fbfda1915
+  sha256: 799cad0239b0008b1d5c212120e8984e8106b0008bf7c71d434e87b89d1a7823
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0391db3524bed80cee4c6184b79b1c76e6ae833eac9f45d37394db2319eeeb32
+  sha256: f01685421f568f2c605c71168aa545c05dde5a0bac343ec70533acd3eecb5fda
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 13a847b06e096d1b59e898274bb5a25cc0bd47aa8ba7f6429694f0c15482ca44
+  sha256: e16c47c7f7f26be3de3bcfd263b8ccdbaac49250510233c235fc6ec141024b2d
 horizon: 100

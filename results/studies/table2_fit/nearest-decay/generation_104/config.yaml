@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: cf41be2fb720dfb133023d56af75461e17bc7cd08193a44b11e15a413a48177f
+  sha256: c0301067aaf867759729fe917d62db560cb5a971dcada51d127fe02130931069
 horizon: 100

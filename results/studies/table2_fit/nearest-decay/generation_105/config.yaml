@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 6d4a250fe0bc64934d398631d343fc5051588594dff6e385ddc98ce64518ad86
+  sha256: 4fde9d1c669cd5ee00ef39f2a83357649a0c5a85478c71f20b80942839f1231a
 horizon: 100

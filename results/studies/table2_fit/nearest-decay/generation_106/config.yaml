@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e3a35b97c4ff53feba440313c9ee2119223a482942a3be141fa1182fe3f5a596
+  sha256: e1a63025ecfa0313dac7aa177eee7d9b4bd9ce2ab6d072aa180140a5b4fa51d0
 horizon: 100

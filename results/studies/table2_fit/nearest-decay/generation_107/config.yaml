@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: cac2f35c9b74e5fa00bec937f78c692c8f6585fcf723e24f3e1a68ee1ac3050a
+  sha256: 16a0228661c0e8d7ca586afb8a83babed084635633f99661c26de844d4755812
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: de5f6c0e6f8cbf842e2dc553ee206b27530ddf9db8fde5861503690da8cbce3b
+  sha256: 974095917280c9a7722a75af9c9b60b127cc28b110e44398da20dc8fed1f0289
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 2258b5fd7c531d2cd6a3450e57f739054431d0be455ee8596b870d1ff7171fd4
+  sha256: 3ff001cf5bc0344ea1e9e27cd95a734881c33b42e0f459de5434ae4e98e4af39
 horizon: 100

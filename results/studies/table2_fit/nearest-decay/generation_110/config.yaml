@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 03e95c524a8d41a152b9103c039c6802765a835bc443b41acac46c1844fcd049
+  sha256: 4b672403151705296ed47712a70117aab1378a288fdc477388c37c4cb13615d5
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: e44b7ae63f1bb55785432ab7b4d0e9860b98c536aaa45c3d4fbefe03af2e36ea
+  sha256: 2457cd1f63bf2d27d2bf053893a929e4b8978efac797bd364fcf4c3b2099b250
 horizon: 100

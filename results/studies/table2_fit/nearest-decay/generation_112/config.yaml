@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: cf3d3019be99f5cfaf44e929742247add3987a13eb10b7b0c76b3efb02f83693
+  sha256: 3c77e4a7260ee9ff7ee9a15598a79776809c780d0a2fce00448b7f606e1893b2
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0498e550f07218f5b826b26fb64fbc3ee752f9c8d3ddfb65db621362afff11da
+  sha256: f64162eaafd0dcdb09c610f152d70a4d55e6fe1a4480f3130a61277e7cb68c74
 horizon: 100

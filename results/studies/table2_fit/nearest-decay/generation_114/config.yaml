@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 0ef9684333f81ce4d46421b7e0986c6a334d02baec8e9fac9b28995ddb179292
+  sha256: b44000f8a898e1c604edebda96823023c82b0ac812c57d7d9ac5344368629b14
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 27426a0aee2000b3f03a9587fdb8a3cf2d4f1fd2412050698bd08402490184b9
+  sha256: d0729321fbb9c5cd2204a05eaac9f151a874523c9da35636b2ad7f38b9ab881e
 horizon: 100

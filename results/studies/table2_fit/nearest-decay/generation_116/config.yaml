@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 09192241a30d4bb55abeaa3496622dd6389388e244e722a604ef5d352815b42c
+  sha256: b4c9ebb5bb427c72d555aad07db016b51b8b4d513067cb95f48726a4636ca8f1
 horizon: 100

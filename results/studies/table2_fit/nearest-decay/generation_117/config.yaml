@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 977447beaff048c0023f2ba69243d01c9d24960416ce947ddadf6b30efeaf2e9
+  sha256: 0ba6353e99a6c29cdaa7e5bc2c066e539e5473ce0d16c285171724b26164b542
 horizon: 100

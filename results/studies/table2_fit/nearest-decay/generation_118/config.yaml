@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: aa0a5c7adb2cc8eb6b3a3ba3082da28eb4ba584d8f3cd8c54d8712f47326f3ce
+  sha256: d1a5cbaacaf283e2bb7f09545f3ee31cafbdfce68f670e26782ea7ff1f572e42
 horizon: 100

@@ -18,5 +18,5 @@ design:
   columns: [alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage, u_sigma,
     reading]
   rows: 16
-  sha256: 5050f2223a6ca0d5a53bda1317bc61aed6250e3e883b9eac2fdc7f7b9cd747eb
+  sha256: 1af2b926e062cd1ffef524bc9191136557f3dde011a25807a41cbeec662a58f3
 horizon: 100

@@ -6,16 +6,16 @@ materials: default
 trials: 1000
 seed: 1
 sweep:
-  alpha: [1.01183]
-  beta: [11.6564]
-  beta_I_a: [3.18756]
-  beta_I_b: [9.15068]
-  beta_U_a: [38.5681]
-  beta_U_b: [0.912533]
-  beta_S_a: [23.2693]
-  beta_S_b: [0.355055]
-  stop_coverage: [0.478748]
-  u_sigma: [0.39621]
+  alpha: [1.00354]
+  beta: [38.1633]
+  beta_I_a: [9.94824]
+  beta_I_b: [4.93149]
+  beta_U_a: [39.9668]
+  beta_U_b: [0.84285]
+  beta_S_a: [28.6975]
+  beta_S_b: [0.182177]
+  stop_coverage: [0.495451]
+  u_sigma: [0.39095]
   reading: [nearest-decay]
 order: [scenario, alpha, beta, beta_I_a, beta_I_b, beta_U_a, beta_U_b, beta_S_a, beta_S_b, stop_coverage,
   u_sigma, reading]
