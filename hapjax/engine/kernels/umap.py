@@ -3,9 +3,10 @@
 
 Under a cell-wise reading (`readings.Cell`) a voxel's U depends only on its owner and its squared
 distance d² to it, so a touch changes U only over the touched voxel's own cell, where the touched
-voxel is the owner. `row_update` writes that cell from one row of the cell's log P(U|O) at the
-integer d² = 0 … u_row − 1, gathered by each voxel's d²; a cell reaching farther than the row
-(the first touches of a trial) is evaluated voxel by voxel at batch level, a few trials at a time
+voxel is the owner. `touched_cells` writes that cell from one row of the cell's log P(U|O): at
+the grid's `u_row` smallest squared distances and at ∞, which holds at every d² ≥ u_far (the
+cell's promise), gathered by each voxel's d². A trial whose u_far lies beyond the row (σ > 2.48
+on the paper's grid) has its cell evaluated voxel by voxel at batch level, a few trials at a time
 (`far_update`). Each value is the cell's U at that voxel's owner and d², as the generic kernel's
 reading computes it over the grid; the kernels-agree tests hold the trials to it.
 """
