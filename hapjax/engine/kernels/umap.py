@@ -27,7 +27,7 @@ from hapjax.engine.kernels.pool import k_at_a_time
 from hapjax.model import target as tar
 
 
-def cell_lu(lay: WindowLayout, p, nU, pv, Ov, Uv, d2):
+def touched_lu(lay: WindowLayout, p, nU, pv, Ov, Uv, d2):
     """log P(U|O) of the touched voxel's cell (posterior pv, Ω Ov, U Uv) at squared distances d2
     (n,) float32, one trial."""
     U = lay.u_cell.U(at_v(pv, Ov, Uv, d2), p)
@@ -40,16 +40,16 @@ def write_cell(lay: WindowLayout, LUp, mine, vals):
     return jax.lax.dynamic_update_slice(LUp.reshape(lay.Psh), new, lay.pw).reshape(-1)
 
 
-def touched_cells(lay: WindowLayout, params, nU, v, tv, own, pv, Ov, Uv, LUp):
-    """Batch level, B trials after their touch at v (first visit tv; posterior pv (B, N), Ω and U
-    Ov, Uv (B,); ownership keys own (B, X, Y·Z)): each touched voxel's cell written in padded
-    log P(U|O) (B, ·) from its row and its value at ∞, or voxel by voxel where the cell reaches
-    squared distances between the row's last and u_far."""
+def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
+    """Batch level, B trials after their touch at v (first visit tv, posterior pv (B, N), Ω and U
+    Ov, Uv (B,), from `window.update`; ownership keys own (B, X, Y·Z)): each touched voxel's cell
+    written in padded log P(U|O) (B, ·) from its row and its value at ∞, or voxel by voxel where
+    the cell reaches squared distances between the row's last and u_far."""
     R, H = lay.u_row, lay.horizon
     d2_row = jnp.asarray(np.append(lay.d2_vals[:R], np.inf), jnp.float32)
     # the rows in buffers of their own: a gather fused into the row's producer re-evaluated the
     # entropy at every voxel, as scalar code
-    rows = _materialize(jax.vmap(partial(cell_lu, lay, d2=d2_row))(params, nU, pv, Ov, Uv), v[0] >= 0)
+    rows = _materialize(jax.vmap(partial(touched_lu, lay, d2=d2_row))(params, nU, pv, Ov, Uv), v[0] >= 0)
     d2 = jax.vmap(lambda v: sq_dists(lay, unflatten(v, lay.shape)))(v)          # (B, X, Y·Z)
     mine = own == d2 * H + tv[:, None, None]
     far = (d2.astype(jnp.float32) >= lay.u_cell.u_far(params)[:, None, None])  # U is its value at ∞
@@ -61,26 +61,20 @@ def touched_cells(lay: WindowLayout, params, nU, v, tv, own, pv, Ov, Uv, LUp):
     vals = _materialize(jnp.take_along_axis(by_d2, at_row, axis=1), v[0] >= 0)
     LUp = jax.vmap(partial(write_cell, lay))(LUp, mine, vals)
     beyond = jnp.any(mine & ~far & (d2 > top), axis=(1, 2))
-    return far_update(lay, params, nU, v, tv, own, pv, Ov, Uv, LUp, beyond, max(1, lay.B // 8))
+    return far_update(lay, params, nU, pv, Ov, Uv, d2, mine, LUp, beyond, max(1, lay.B // 8))
 
 
-def far_update(lay: WindowLayout, params, nU, v, tv, own, pv, Ov, Uv, LUp, far, K: int):
-    """Batch level: the trials `far` (B,) whose cell reaches beyond the row, their cells written
-    voxel by voxel, K trials at a time (none when no trial is far)."""
-    H = lay.horizon
-
-    def values(p, nU, v, pv, Ov, Uv):
-        return cell_lu(lay, p, nU, pv, Ov, Uv, sq_dists(lay, unflatten(v, lay.shape)).reshape(-1).astype(jnp.float32))
-
-    def mine(v, tv, own):
-        return own == sq_dists(lay, unflatten(v, lay.shape)) * H + tv
-
+def far_update(lay: WindowLayout, params, nU, pv, Ov, Uv, d2, mine, LUp, far, K: int):
+    """Batch level: the trials `far` (B,) whose cell (`mine`, at squared distances `d2`, each
+    (B, X, Y·Z)) reaches beyond the row, their cells written voxel by voxel, K trials at a time
+    (none when no trial is far)."""
     def some(LUp, ids):
-        p, nU_, v_, tv_, own_, pv_, Ov_, Uv_, LU = jax.tree_util.tree_map(
-            lambda x: jnp.take(x, ids, axis=0, mode="clip"), (params, nU, v, tv, own, pv, Ov, Uv, LUp))
+        p, nU_, pv_, Ov_, Uv_, d2_, mine_, LU = jax.tree_util.tree_map(
+            lambda x: jnp.take(x, ids, axis=0, mode="clip"), (params, nU, pv, Ov, Uv, d2, mine, LUp))
         # evaluated apart from the write (fused, the entropy ran over the padded map as scalar code)
-        vals = _materialize(jax.vmap(values)(p, nU_, v_, pv_, Ov_, Uv_), ids[0] >= 0)
-        got = jax.vmap(partial(write_cell, lay))(LU, jax.vmap(mine)(v_, tv_, own_), vals)
+        vals = _materialize(jax.vmap(lambda p, n, pv, O, U, d: touched_lu(
+            lay, p, n, pv, O, U, d.reshape(-1).astype(jnp.float32)))(p, nU_, pv_, Ov_, Uv_, d2_), ids[0] >= 0)
+        got = jax.vmap(partial(write_cell, lay))(LU, mine_, vals)
         return LUp.at[ids].set(got, mode="drop")
 
     return k_at_a_time(far, K, some, LUp)

@@ -32,7 +32,6 @@ import jax.numpy as jnp
 import numpy as np
 from jax.scipy.special import betaln
 
-from hapjax.engine.kernels import umap
 from hapjax.engine.kernels.bounds import (
     S_BINS,
     box_sq_distance,
@@ -67,6 +66,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     window_layout,
 )
 from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
+from hapjax.engine.kernels.umap import tile_max, touched_cells
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -204,7 +204,7 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     """Stage 2, one trial: the touched voxel's posterior, U, Ω; the fill; the tile bounds.
 
     Returns (state, Ŝ, far): Ŝ a bound on S per tile, flat (n_tiles,); under `lay.u_cell`,
-    far = (the posterior, Ω and U of v) for `umap.touched_cells`, else None."""
+    far = (v's first visit, posterior, Ω and U) for `umap.touched_cells`, else None."""
     shape, H = lay.shape, lay.horizon
     Z = shape[2]
     pwa = jnp.asarray(lay.pw, jnp.int32)
@@ -242,7 +242,7 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         if lay.u_reach:
             LUp, reach_t = reach_update(lay, xyz, tv, own, LUv, LUp)
         if lay.u_cell is not None:      # its cell and the tile maxima follow at batch level (`step`)
-            far = (pv, Ov, Uv)
+            far = (tv, pv, Ov, Uv)
     else:
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
@@ -469,9 +469,8 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
     with jax.named_scope("update"):
         s, S_hat, far = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
         if lay.u_cell is not None:      # the touched cells, then the exact tile maxima
-            tv = jnp.take_along_axis(s.tfirst, v[:, None], axis=1)[:, 0]
-            LU = umap.touched_cells(lay, params, tables.nU, v, tv, s.own, *far, s.LU)
-            s = dataclasses.replace(s, LU=LU, LU_t=umap.tile_max(lay, LU).astype(s.LU_t.dtype))
+            LU = touched_cells(lay, params, tables.nU, v, *far, s.own, s.LU)
+            s = dataclasses.replace(s, LU=LU, LU_t=tile_max(lay, LU).astype(s.LU_t.dtype))
     nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
