@@ -123,6 +123,41 @@ def test_same_seed_same_bytes_and_resume_after_kill(tmp_path):
     assert outputs(tmp_path / "d")["history.csv"] != outputs(tmp_path / "a")["history.csv"]
 
 
+class FlatModel(FakeModel):
+    """FakeModel on parameters rounded to one significant digit: flat steps, as common random
+    numbers make the real objective, on which pycma stops a run ('tolflatfitness')."""
+
+    def means(self, row):
+        return super().means({k: float(f"{v:.1g}") for k, v in row.items() if k in OPT})
+
+
+def test_restarts_double_the_population_and_resume_to_the_same_bytes(tmp_path):
+    m = method(generations=30, restarts=2)
+    fake = FlatModel()
+    res = fit.run_fit(m, tmp_path / "a", evaluator=fake)
+    runs = res["runs"]
+    assert [r["population"] for r in runs] == [8, 16, 32][:len(runs)] and len(runs) >= 2
+    assert all("tolflatfitness" in r["stop"] for r in runs[:-1])          # pycma stopped each earlier run
+    assert fake.calls == sum(([r["population"]] * r["generations"] for r in runs), [])
+    assert [r["start_generation"] for r in runs[1:]] == [sum(r["generations"] for r in runs[:i + 1])
+                                                          for i in range(len(runs) - 1)]
+    hist = list(csv.DictReader(open(tmp_path / "a" / "history.csv")))
+    assert len(hist) == sum(fake.calls)
+    kill = runs[1]["start_generation"] + 1                                # killed in the second run
+    with pytest.raises(KeyboardInterrupt):
+        fit.run_fit(m, tmp_path / "b", evaluator=FlatModel(fail_at=kill))
+    again = FlatModel()
+    fit.run_fit(m, tmp_path / "b", evaluator=again)
+    assert again.calls == fake.calls[kill:]
+    assert outputs(tmp_path / "b") == outputs(tmp_path / "a")
+    one = method(generations=30)                                          # no restarts: pycma's stop ends it
+    res1 = fit.run_fit(one, tmp_path / "c", evaluator=FlatModel())
+    assert len(res1["runs"]) == 1 and res1["generations"] == runs[0]["generations"]
+    assert "restarts" not in one.config() and m.config()["restarts"] == 2
+    with pytest.raises(HapjaxError, match="restarts"):
+        method(restarts=-1)
+
+
 # ------------------------------------------------------------------ a short real fit
 
 TINY = """

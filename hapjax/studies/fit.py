@@ -50,8 +50,10 @@ from hapjax.errors import HapjaxError
 
 METHOD = "cmaes"
 FIT_KEYS = ("study", "description", "method", "parameters", "settings", "trials", "seed", "streams",
-            "chunk", "scenarios", "materials", "population", "generations", "sigma0",
+            "chunk", "scenarios", "materials", "population", "generations", "sigma0", "restarts",
             "validation_trials", "validation_seed")
+#: IPOP-CMA-ES's factor on the population at each restart (pycma's `fmin2` default `incpopsize`)
+INCPOPSIZE = 2
 #: the paper's Γ/l σ is printed to one decimal: a printed 0.0 is below 0.05
 SD_FLOOR = {"l": 0.0, "gamma_per_l": 0.05, "gamma": 0.0}
 QUANTITIES = ("l", "gamma_per_l")
@@ -110,8 +112,11 @@ class FitMethod:
     Attributes:
       names, bounds: the free parameters and their (low, high) boxes.
       fixed: ((name, value), ...) every other setting (the reading among them).
-      population, generations, sigma0: CMA-ES's λ, its number of generations and its initial
-        step on the [0, 1] scale of every free number.
+      population, generations, sigma0: CMA-ES's λ, its number of generations (over all its runs)
+        and its initial step on the [0, 1] scale of every free number.
+      restarts: how many times a run that pycma stops before the generations are spent starts
+        again from the start with INCPOPSIZE times the population (IPOP-CMA-ES, as pycma's
+        `fmin2(restarts=..., incpopsize=2)`); 0: one run.
       seed: seeds pycma and the sweeps' trials; validation_seed the validation's.
     """
 
@@ -123,6 +128,7 @@ class FitMethod:
     population: int
     generations: int
     sigma0: float = 0.25
+    restarts: int = 0
     seed: int = 0
     streams: str = "common"
     chunk: int | None = None
@@ -175,6 +181,10 @@ class FitMethod:
                 "maxiter": self.generations, "verbose": -9, "verb_log": 0, "verb_disp": 0,
                 "verb_filenameprefix": "", "tolflatfitness": 5}
 
+    def run_options(self, run: int, done: int) -> dict:
+        """pycma's options for run `run` (0: the first) starting after `done` generations."""
+        return dict(self.options(), popsize=self.population * INCPOPSIZE ** run, maxiter=self.generations - done)
+
     def config(self) -> dict:
         import cma
 
@@ -185,6 +195,7 @@ class FitMethod:
                 "fixed": {k: v for k, v in self.fixed}, "scenarios": list(self.scenarios),
                 "trials": self.trials, "population": self.population,
                 "generations": self.generations, "sigma0": self.sigma0, "seed": self.seed,
+                **({"restarts": self.restarts, "incpopsize": INCPOPSIZE} if self.restarts else {}),
                 "pycma_options": {k: v for k, v in self.options().items() if not k.startswith("verb")},
                 "pycma_randn": "numpy.random.default_rng(seed).standard_normal", "streams": self.streams, "chunk": self.chunk,
                 "materials": self.materials or "default",
@@ -282,6 +293,10 @@ def parse_method(sub: dict, doc: dict, values: dict | None = None) -> FitMethod:
 
     pop = need("population", 2, 4096)
     gens = need("generations", 1, 10000)
+    restarts = check_int("restarts", sub.get("restarts", 0), 0, 8)
+    if pop * INCPOPSIZE ** restarts > 65536:
+        raise HapjaxError(f"restarts={restarts}: the last run's population {pop * INCPOPSIZE ** restarts} "
+                          "exceeds 65536")
     sigma0 = sub.get("sigma0", 0.25)
     if isinstance(sigma0, bool) or not isinstance(sigma0, (int, float)) or not 0 < sigma0 <= 1:
         raise HapjaxError(f"sigma0={sigma0!r} must be a number in (0, 1] (the step on each free number's [0, 1] scale)")
@@ -294,7 +309,7 @@ def parse_method(sub: dict, doc: dict, values: dict | None = None) -> FitMethod:
     if mats is not None and not isinstance(mats, str):
         raise HapjaxError(f"materials={mats!r} must be a file path")
     return FitMethod(names=tuple(names), bounds=tuple(bounds), fixed=tuple(fixed), scenarios=tuple(scen),
-                     trials=trials, population=pop, generations=gens, sigma0=float(sigma0), seed=seed,
+                     trials=trials, population=pop, generations=gens, sigma0=float(sigma0), restarts=restarts, seed=seed,
                      streams=streams, chunk=chunk, materials=mats, validation_trials=vt,
                      validation_seed=vs)
 
@@ -439,12 +454,16 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
         raise HapjaxError(f"{out / HISTORY}: written by another fit (columns differ); rerun with --overwrite")
     hist_rows = [[r[k] for k in header] for r in done]
     rng = np.random.default_rng(m.seed)
-    opts = dict(m.options(), randn=lambda *shape: rng.standard_normal(shape))
-    es = cma.CMAEvolutionStrategy(m.x0(), m.sigma0, opts)
-    best_per_gen, ran = [], 0
+    randn = lambda *shape: rng.standard_normal(shape)  # noqa: E731  one stream over every run
+    best_per_gen, ran, runs, es = [], 0, [], None
     for g in range(m.generations):
-        if es.stop():
-            break
+        if es is None or es.stop():
+            if es is not None:
+                runs[-1].update(generations=g - runs[-1]["start_generation"], stop=sorted(es.stop()))
+                if len(runs) > m.restarts:
+                    break
+            es = cma.CMAEvolutionStrategy(m.x0(), m.sigma0, dict(m.run_options(len(runs), g), randn=randn))
+            runs.append({"start_generation": g, "population": int(es.popsize)})
         X = es.ask()
         members = [m.decode(x) for x in X]
         mine = [r for r in hist_rows if r[0] == str(g)]
@@ -463,6 +482,8 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
         es.tell(X, f)
         best_per_gen.append(min(f))
     n_gen = len(best_per_gen)
+    if "generations" not in runs[-1]:
+        runs[-1].update(generations=n_gen - runs[-1]["start_generation"], stop=sorted(es.stop()))
     evaluated = [r for r in hist_rows if int(r[0]) < n_gen]
     best_row = best_of([dict(zip(header, r)) for r in evaluated])
     best = m.full_values({n: float(best_row[n]) for n in m.names})
@@ -483,6 +504,8 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
     if config_hash is not None:
         extra = {"generations": n_gen, "generations_computed_by_this_run": ran,
                  "evaluations": len(evaluated), "best_objective_per_generation": [_num(x) for x in best_per_gen]}
+        if m.restarts:
+            extra["runs"] = runs
         parts = [throughput(out / f"generation_{g:03d}") for g in range(n_gen)]
         if parts and all(parts):
             touches = sum(p["touches"] for p in parts)
@@ -497,7 +520,7 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
                          validation_touches_per_s=round(v["touches"] / max(v["wall_time_s"], 1e-9), 1))
         runner.write_provenance(out, runner.provenance(config_hash, m.seed, time.time() - t0, extra))
     return {"best": best, "objective": float(best_row["objective"]), "generations": n_gen,
-            "best_per_generation": best_per_gen}
+            "best_per_generation": best_per_gen, "runs": runs}
 
 
 def _label(m: FitMethod) -> str:
