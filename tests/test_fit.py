@@ -150,6 +150,9 @@ def test_restarts_double_the_population_and_resume_to_the_same_bytes(tmp_path):
     fit.run_fit(m, tmp_path / "b", evaluator=again)
     assert again.calls == fake.calls[kill:]
     assert outputs(tmp_path / "b") == outputs(tmp_path / "a")
+    from hapjax.io.plots.fit import restarts_of
+
+    assert restarts_of(hist) == [r["start_generation"] for r in runs[1:]]    # the figure's restart lines
     one = method(generations=30)                                          # no restarts: pycma's stop ends it
     res1 = fit.run_fit(one, tmp_path / "c", evaluator=FlatModel())
     assert len(res1["runs"]) == 1 and res1["generations"] == runs[0]["generations"]
@@ -331,6 +334,12 @@ def test_shipped_fit_file_validates():
     assert {"nearest", "nearest-face", "nearest-decay", "decay-omega", "examples/my_reading.py:knn3"} <= readings
     for s in study.subs:
         assert s.method.validation_trials == 1000 and len(s.method.names) >= 8
+    # the restarts experiment: table2_fit's nearest-face fit on seeds 0 and 1, with restarts
+    face = next(s.method for s in study.subs if s.name == "nearest-face")
+    runs = load_study(REPO / "studies" / "fit_restarts.yaml").subs
+    assert [s.method.seed for s in runs] == [0, 1] and all(s.method.restarts == 2 for s in runs)
+    same = ("names", "bounds", "fixed", "scenarios", "trials", "population", "sigma0", "chunk")
+    assert all(getattr(s.method, k) == getattr(face, k) for s in runs for k in same)
 
 
 # ------------------------------------------------------------------ the report's section

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 from pathlib import Path
 
 import matplotlib
@@ -75,8 +76,17 @@ def plot_region_per_scenario(runs: dict, scenarios, out) -> list[Path]:
     return paths
 
 
+def restarts_of(rows) -> list[int]:
+    """The generations of a fit's history rows where a restart begins: where the number of
+    members a generation holds (its run's population) changes."""
+    size = collections.Counter(int(r["generation"]) for r in rows)
+    gens = sorted(size)
+    return [g for a, g in zip(gens, gens[1:]) if size[g] != size[a]]
+
+
 def plot_convergence(hists: dict, path) -> Path:
-    """Best objective so far per generation, one line per fit (`hists`: {label: history rows})."""
+    """Best objective so far per generation, one line per fit (`hists`: {label: history rows}); a
+    dashed line where a fit restarts (its population, the members per generation, changes)."""
     colour = _colours(list(hists))
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for lab, rows in hists.items():
@@ -84,6 +94,9 @@ def plot_convergence(hists: dict, path) -> Path:
         per = [min(float(r["objective"]) for r in rows if int(r["generation"]) == g) for g in gens]
         ax.plot(gens, np.minimum.accumulate(per), color=colour[lab], lw=2, label=f"{_short(lab)}: best so far")
         ax.plot(gens, per, color=colour[lab], lw=0.8, ls=":", label=f"{_short(lab)}: best of the generation")
+        for i, g in enumerate(restarts_of(rows)):
+            ax.axvline(g - 0.5, color=colour[lab], lw=0.8, ls="--",
+                       label=f"{_short(lab)}: restart, population ×2" if i == 0 else None)
     ax.set_yscale("log")
     ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_xlabel("generation")
