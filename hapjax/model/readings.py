@@ -205,9 +205,9 @@ class Cell(NamedTuple):
     as it does for `nearest` (whose reach is 0), instead of evaluating U where it scores.
 
     `u_far(params)` (or None): a promise that `U` at d² ≥ u_far(params) is its value at d² = ∞,
-    bit for bit. The window kernel then also keeps log P(U|O) as a map: a
-    touch rewrites its own cell from the cell's values at the grid's squared distances below
-    that (`engine.kernels.umap`).
+    bit for bit, and that this value is the same whatever the owner. The window kernel then also
+    keeps log P(U|O) as a map: a touch rewrites its own cell from the cell's values at the grid's
+    squared distances below that, and leaves the voxels beyond alone (`engine.kernels.umap`).
     """
 
     U: Callable

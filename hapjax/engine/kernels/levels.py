@@ -25,6 +25,9 @@ WINDOW_RADII = (6, 14)
 #: over its cell from a row of the cell's values at the grid's U_ROW smallest squared distances
 #: (`umap`); a trial whose u_far lies beyond them has its cell evaluated voxel by voxel.
 U_ROW = 128
+#: ... and where every trial's u_far is at most (U_WINDOW + 1)², only the window of this
+#: half-width around the touched voxel is rewritten (σ ≤ 1.33 under `nearest-decay`).
+U_WINDOW = 9
 
 
 @dataclass(frozen=True)

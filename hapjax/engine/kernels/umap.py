@@ -22,7 +22,7 @@ import numpy as np
 from hapjax.engine.kernels.bounds import tiles_of
 from hapjax.engine.kernels.cells import at_v
 from hapjax.engine.kernels.common import _materialize, unflatten
-from hapjax.engine.kernels.levels import WindowLayout, interior, sq_dists
+from hapjax.engine.kernels.levels import U_WINDOW, WindowLayout, interior, sq_dists
 from hapjax.engine.kernels.pool import k_at_a_time
 from hapjax.model import target as tar
 
@@ -40,16 +40,63 @@ def write_cell(lay: WindowLayout, LUp, mine, vals):
     return jax.lax.dynamic_update_slice(LUp.reshape(lay.Psh), new, lay.pw).reshape(-1)
 
 
-def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
+def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, j):
     """Batch level, B trials after their touch at v (first visit tv, posterior pv (B, N), Ω and U
-    Ov, Uv (B,), from `window.update`; ownership keys own (B, X, Y·Z)): each touched voxel's cell
-    written in padded log P(U|O) (B, ·) from its row and its value at ∞, or voxel by voxel where
-    the cell reaches squared distances between the row's last and u_far."""
-    R, H = lay.u_row, lay.horizon
+    Ov, Uv (B,), from `window.update`; ownership keys own (B, X, Y·Z); j (B,) the touch index):
+    each touched voxel's cell written in padded log P(U|O) (B, ·).
+
+    A touch changes no voxel at d² ≥ u_far from it: such a voxel of the new cell held its former
+    owner's value at ∞ (that owner lies no nearer), which is the new owner's (`Cell.u_far`). So
+    when every trial's u_far is within the window of half-width U_WINDOW, and none is at its
+    first touch (which rewrites the initial map everywhere), only that window around v is
+    rewritten (`window_cells`); else the whole grid is (`grid_cells`)."""
+    near = jnp.all(lay.u_cell.u_far(params) <= (U_WINDOW + 1) ** 2) & jnp.all(j > 0)
+    return jax.lax.cond(near, partial(window_cells, lay), partial(grid_cells, lay),
+                        params, nU, v, tv, pv, Ov, Uv, own, LUp)
+
+
+def _rows(lay: WindowLayout, params, nU, pv, Ov, Uv, R: int, ready):
+    """(B, R + 1) log P(U|O) of each touched cell at the grid's R smallest squared distances and
+    at ∞, in buffers of their own: a gather fused into the row's producer re-evaluated the
+    entropy at every voxel, as scalar code."""
     d2_row = jnp.asarray(np.append(lay.d2_vals[:R], np.inf), jnp.float32)
-    # the rows in buffers of their own: a gather fused into the row's producer re-evaluated the
-    # entropy at every voxel, as scalar code
-    rows = _materialize(jax.vmap(partial(touched_lu, lay, d2=d2_row))(params, nU, pv, Ov, Uv), v[0] >= 0)
+    return _materialize(jax.vmap(partial(touched_lu, lay, d2=d2_row))(params, nU, pv, Ov, Uv), ready)
+
+
+def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
+    """`touched_cells` where every trial's u_far lies within the window of half-width U_WINDOW:
+    the window around v (clipped into the grid) rewritten from a row of the d² below
+    (U_WINDOW + 1)² and ∞."""
+    shape, H = lay.shape, lay.horizon
+    W = tuple(min(2 * U_WINDOW + 1, q) for q in shape)
+    top = (U_WINDOW + 1) ** 2 - 1
+    R = int(np.searchsorted(lay.d2_vals, top, side="right"))          # the d² ≤ top on the grid
+    rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
+    # integer d² -> row entry; entry R (∞) past top
+    at_d2 = jnp.asarray(np.append(np.minimum(lay.at_np[:top + 1], R), R), jnp.int32)
+    uf = lay.u_cell.u_far(params)
+
+    def one(LUp, own, v, tv, row, uf):
+        xyz = unflatten(v, shape)
+        start = jnp.clip(xyz - U_WINDOW, 0, jnp.asarray(shape, jnp.int32) - jnp.asarray(W, jnp.int32))
+        ax = [(start[i] + jnp.arange(W[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
+        d2 = ax[0][:, None, None] + ax[1][None, :, None] + ax[2][None, None, :]
+        mine = jax.lax.dynamic_slice(own.reshape(shape), start, W) == d2 * H + tv
+        far = d2.astype(jnp.float32) >= uf
+        vals = row[at_d2[jnp.where(far, top + 1, jnp.minimum(d2, top + 1))]]
+        at = start + jnp.asarray(lay.pw, jnp.int32)
+        old = jax.lax.dynamic_slice(LUp.reshape(lay.Psh), at, W)
+        return jax.lax.dynamic_update_slice(LUp.reshape(lay.Psh), jnp.where(mine, vals, old), at).reshape(-1)
+
+    return jax.vmap(one)(LUp, own, v, tv, rows, uf)
+
+
+def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
+    """`touched_cells` over the whole grid: each touched voxel's cell written from its row and its
+    value at ∞, or voxel by voxel where the cell reaches squared distances between the row's last
+    and u_far."""
+    R, H = lay.u_row, lay.horizon
+    rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
     d2 = jax.vmap(lambda v: sq_dists(lay, unflatten(v, lay.shape)))(v)          # (B, X, Y·Z)
     mine = own == d2 * H + tv[:, None, None]
     far = (d2.astype(jnp.float32) >= lay.u_cell.u_far(params)[:, None, None])  # U is its value at ∞

@@ -469,7 +469,7 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
     with jax.named_scope("update"):
         s, S_hat, far = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
         if lay.u_cell is not None:      # the touched cells, then the exact tile maxima
-            LU = touched_cells(lay, params, tables.nU, v, *far, s.own, s.LU)
+            LU = touched_cells(lay, params, tables.nU, v, *far, s.own, s.LU, j)
             s = dataclasses.replace(s, LU=LU, LU_t=tile_max(lay, LU).astype(s.LU_t.dtype))
     nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
