@@ -9,6 +9,8 @@
 # 400 generations of 16, 32 and 64 members × 3 scenarios × 64 trials per seed, several times the
 # table2_fit fit of the same reading (about 20 minutes per seed on a 2-core machine).
 # The out folder is not named table2_fit_*: REPORT.md reads those as other seeds of table2_fit.
+# Its committed results keep no generation_NNN/ folders (.gitignore): a rerun replays every
+# generation from history.csv and writes the same history, best and validation.
 name: fit_restarts
 out: results/studies/fit_restarts
 trials: 64
