@@ -21,6 +21,10 @@ from hapjax.model.readings import cell_of
 #: Half-widths (voxels) of the windows searched around ô, level by level; a trial whose window
 #: is not proved to hold the argmax goes on to the next level, and after the last to the full grid.
 WINDOW_RADII = (6, 14)
+#: ... and under a reading with `Cell.u_far` (`nearest-decay`): its decay lowers log P(U|O)
+#: near the path, where the best voxel lies, so a wider first window proves more touches
+#: (docs/performance.md).
+U_FAR_RADII = (8, 14)
 #: Under a cell-wise reading with `Cell.u_far` (`nearest-decay`), a touch rewrites log P(U|O)
 #: over its cell from a row of the cell's values at the grid's U_ROW smallest squared distances
 #: (`umap`); a trial whose u_far lies beyond them has its cell evaluated voxel by voxel.
@@ -113,8 +117,17 @@ class WindowLayout:
         return int(np.prod(self.shape))
 
 
-def window_layout(shape, config: ExploreConfig, B: int, radii=WINDOW_RADII) -> WindowLayout:
-    """The static layout of a batch of B trials on `shape` under `config`."""
+def default_radii(config: ExploreConfig) -> tuple:
+    """The window half-widths of `config`'s reading: U_FAR_RADII under a `Cell.u_far`, else
+    WINDOW_RADII."""
+    cell = cell_of(config.reading)
+    return U_FAR_RADII if cell is not None and cell.u_far is not None else WINDOW_RADII
+
+
+def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLayout:
+    """The static layout of a batch of B trials on `shape` under `config` (`radii`: the windows'
+    half-widths, default `default_radii(config)`)."""
+    radii = default_radii(config) if radii is None else tuple(radii)
     X, Y, Z = shape
     two_d = Z == 1
     if list(radii) != sorted(radii):

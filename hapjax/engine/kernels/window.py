@@ -528,7 +528,7 @@ class WindowSlots:
 
 def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParams, keys: jax.Array,
                   config: ExploreConfig = ExploreConfig(), trace: bool = False,
-                  radii: tuple = WINDOW_RADII, slots: int | None = None) -> TrialResult:
+                  radii: tuple | None = None, slots: int | None = None) -> TrialResult:
     """A batch of trials, argmax searched in windows around ô and proved (the engine).
 
     The n trials run through `slots` slots (`pool.run_pool`): a slot whose trial stopped takes the
@@ -537,7 +537,8 @@ def trials_window(table: MaterialTable, scenario: Scenario, params: ExploreParam
 
     Args:
       params: ExploreParams with leaves of shape (n,); keys: (n,) trial keys.
-      radii: window half-widths, level by level, increasing (static).
+      radii: window half-widths, level by level, increasing (static; default
+        `levels.default_radii(config)`).
       slots: trials stepped at once (default `SLOTS`, at most n).
 
     Returns:
