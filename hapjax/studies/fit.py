@@ -456,10 +456,14 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
     rng = np.random.default_rng(m.seed)
     randn = lambda *shape: rng.standard_normal(shape)  # noqa: E731  one stream over every run
     best_per_gen, ran, runs, es = [], 0, [], None
+
+    def end_run(g):             # the run's record: how many generations, why pycma stopped it
+        runs[-1].update(generations=g - runs[-1]["start_generation"], stop=sorted(es.stop()))
+
     for g in range(m.generations):
         if es is None or es.stop():
             if es is not None:
-                runs[-1].update(generations=g - runs[-1]["start_generation"], stop=sorted(es.stop()))
+                end_run(g)
                 if len(runs) > m.restarts:
                     break
             es = cma.CMAEvolutionStrategy(m.x0(), m.sigma0, dict(m.run_options(len(runs), g), randn=randn))
@@ -483,7 +487,7 @@ def run_fit(m: FitMethod, out, quiet: bool = False, evaluator=None, config_hash:
         best_per_gen.append(min(f))
     n_gen = len(best_per_gen)
     if "generations" not in runs[-1]:
-        runs[-1].update(generations=n_gen - runs[-1]["start_generation"], stop=sorted(es.stop()))
+        end_run(n_gen)
     evaluated = [r for r in hist_rows if int(r[0]) < n_gen]
     best_row = best_of([dict(zip(header, r)) for r in evaluated])
     best = m.full_values({n: float(best_row[n]) for n in m.names})

@@ -50,9 +50,10 @@ def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, j)
     when every trial's u_far is within the window of half-width U_WINDOW, and none is at its
     first touch (which rewrites the initial map everywhere), only that window around v is
     rewritten (`window_cells`); else the whole grid is (`grid_cells`)."""
-    near = jnp.all(lay.u_cell.u_far(params) <= (U_WINDOW + 1) ** 2) & jnp.all(j > 0)
+    uf = lay.u_cell.u_far(params)                                       # (B,)
+    near = jnp.all(uf <= (U_WINDOW + 1) ** 2) & jnp.all(j > 0)
     return jax.lax.cond(near, partial(window_cells, lay), partial(grid_cells, lay),
-                        params, nU, v, tv, pv, Ov, Uv, own, LUp)
+                        params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
 
 
 def _rows(lay: WindowLayout, params, nU, pv, Ov, Uv, R: int, ready):
@@ -63,9 +64,9 @@ def _rows(lay: WindowLayout, params, nU, pv, Ov, Uv, R: int, ready):
     return _materialize(jax.vmap(partial(touched_lu, lay, d2=d2_row))(params, nU, pv, Ov, Uv), ready)
 
 
-def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
-    """`touched_cells` where every trial's u_far lies within the window of half-width U_WINDOW:
-    the window around v (clipped into the grid) rewritten from a row of the d² below
+def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf):
+    """`touched_cells` where every trial's u_far (uf (B,)) lies within the window of half-width
+    U_WINDOW: the window around v (clipped into the grid) rewritten from a row of the d² below
     (U_WINDOW + 1)² and ∞."""
     shape, H = lay.shape, lay.horizon
     W = tuple(min(2 * U_WINDOW + 1, q) for q in shape)
@@ -74,7 +75,6 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
     rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
     # integer d² -> row entry; entry R (∞) past top
     at_d2 = jnp.asarray(np.append(np.minimum(lay.at_np[:top + 1], R), R), jnp.int32)
-    uf = lay.u_cell.u_far(params)
 
     def one(LUp, own, v, tv, row, uf):
         xyz = unflatten(v, shape)
@@ -91,7 +91,7 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
     return jax.vmap(one)(LUp, own, v, tv, rows, uf)
 
 
-def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
+def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf):
     """`touched_cells` over the whole grid: each touched voxel's cell written from its row and its
     value at ∞, or voxel by voxel where the cell reaches squared distances between the row's last
     and u_far."""
@@ -99,7 +99,7 @@ def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp):
     rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
     d2 = jax.vmap(lambda v: sq_dists(lay, unflatten(v, lay.shape)))(v)          # (B, X, Y·Z)
     mine = own == d2 * H + tv[:, None, None]
-    far = (d2.astype(jnp.float32) >= lay.u_cell.u_far(params)[:, None, None])  # U is its value at ∞
+    far = d2.astype(jnp.float32) >= uf[:, None, None]                       # U is its value at ∞
     # the rows by integer d² up to the row's last, and at ∞ after it: one gather over the grid
     top = int(lay.d2_vals[R - 1])
     by_d2 = jnp.take(rows, jnp.asarray(np.append(lay.at_np[:top + 1], R), jnp.int32), axis=1)
