@@ -18,7 +18,8 @@ from hapjax.engine import cache
 compiles = []
 jax.monitoring.register_event_duration_secs_listener(
     lambda event, duration, **_: compiles.append(1) if event == "/jax/core/compile/backend_compile_duration" else None)
-r = hapjax.simulate("I", trials=3, max_touches=6, trace=True, reading=sys.argv[2] if len(sys.argv) > 2 else None)
+r = hapjax.simulate("I", trials=3, max_touches=6, trace=True, reading=sys.argv[2] if len(sys.argv) > 2 else None,
+                   policy=sys.argv[3] if len(sys.argv) > 3 else "pi_tar")
 np.savez(sys.argv[1], l=r.l, gamma=r.gamma, path=r.path, e=r.e, c=r.c, active=r.active)
 print(len(compiles))
 print(cache.stats["last"])
@@ -62,10 +63,10 @@ def test_an_executable_stored_beside_jax_cache_loads_in_a_third_process(tmp_path
     """The first process fills only JAX's compilation cache; the second, storing the executable,
     must compile it afresh: re-serialized from JAX's cache, the generic kernel's executable lacked
     kernels in the third process (NOT_FOUND: Function ... not found)."""
-    c = tmp_path / "c"
-    how0, a = _run(tmp_path, c, "a.npz", "nearest-all", executables="0")
-    how1, _ = _run(tmp_path, c, "b.npz", "nearest-all")
-    how2, b = _run(tmp_path, c, "d.npz", "nearest-all")
+    c, generic = tmp_path / "c", ("nearest", "greedy-uncertain")      # a policy: the generic kernel
+    how0, a = _run(tmp_path, c, "a.npz", *generic, executables="0")
+    how1, _ = _run(tmp_path, c, "b.npz", *generic)
+    how2, b = _run(tmp_path, c, "d.npz", *generic)
     assert (how0, how1, how2) == ("jit", "compiled", "disk")
     for k in a.files:
         assert a[k].tobytes() == b[k].tobytes(), k

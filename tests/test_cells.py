@@ -97,10 +97,14 @@ def test_u_far_is_the_value_at_infinity(sigma, seed, n, peak):
     p = ExploreParams(u_sigma=sigma).as_arrays()
     for name, cell in rd.CELLS.items():
         if cell.u_far is not None:
-            far, u, other = (np.asarray(a) for a in _u_beyond_far(cell, p, post))
+            far, u, other, om, om_other = (np.asarray(a) for a in _u_beyond_far(cell, p, post))
             np.testing.assert_array_equal(u[:-1], np.full(len(u) - 1, u[-1]), err_msg=f"{name}, u_far {far}")
             # and the value at ∞ is every owner's (umap.window_cells leaves far voxels as they are)
             np.testing.assert_array_equal(other, u[-1], err_msg=f"{name}: U at ∞ depends on the owner")
+            # Ω too, where it varies over the cell (the window kernel writes decay-omega's Ω near
+            # the touch only)
+            np.testing.assert_array_equal(om[:-1], np.full(len(om) - 1, om[-1]), err_msg=f"{name} Ω, u_far {far}")
+            np.testing.assert_array_equal(om_other, om[-1], err_msg=f"{name}: Ω at ∞ depends on the owner")
 
 
 #: d² at and beyond u_far where the promise is checked: u_far rounded up plus 0 … 49, then
@@ -111,14 +115,18 @@ _FAR_STEPS = np.arange(50.0)
 @partial(jax.jit, static_argnums=0)
 def _u_beyond_far(cell, p, post):
     """(u_far, U at the d² of _FAR_STEPS beyond it and at ∞, U at ∞ of another owner: certain of
-    the last material, Ω 0.1, U 0.9), one compile per cell and N."""
+    the last material, Ω 0.1, U 0.9; and Ω likewise, where the cell sets it, else zeros), one
+    compile per cell and N."""
     far = cell.u_far(p)
     top = jnp.ceil(far)
     d2 = jnp.concatenate([top + _FAR_STEPS, top * jnp.asarray([1.01, 1.5, 2.0, 10.0]),
                           jnp.stack([jnp.maximum(4322.0, far), jnp.float32(1e6), jnp.float32(jnp.inf)])])
     other = cells.at_v(jnp.zeros_like(post).at[-1].set(1.0), jnp.float32(0.1), jnp.float32(0.9),
                        jnp.full((1,), jnp.inf, jnp.float32))
-    return far, cell.U(cells.at_v(post, jnp.float32(0.5), jnp.float32(0.5), d2.astype(jnp.float32)), p), cell.U(other, p)[0]
+    mine = cells.at_v(post, jnp.float32(0.5), jnp.float32(0.5), d2.astype(jnp.float32))
+    task = jnp.asarray([0, post.shape[0] - 1], jnp.int32)
+    om = (cell.omega(mine, p, task), cell.omega(other, p, task)[0]) if cell.omega is not None else (jnp.zeros_like(d2), 0.0)
+    return far, cell.U(mine, p), cell.U(other, p)[0], *om
 
 
 @jax.jit
@@ -194,4 +202,7 @@ def test_tiny_windows_on_a_3d_grid(name):
     w = _run(table, sc, keys, cfg, "fast", radii=(1, 2), params=params)
     _same(w, _run(table, sc, keys, cfg, "dense", params=params), f"3-D/{name}")
     passed = np.asarray(w.n_full).sum(axis=0)
-    assert passed[0] > 0 and passed[1] > 0, passed          # both wider levels are exercised
+    if rd.CELLS[name].proof:
+        assert passed[0] > 0 and passed[1] > 0, passed      # both wider levels are exercised
+    else:   # no windows (`Cell.proof`): every touch but a trial's last is searched over the grid
+        assert passed.shape == (1,) and passed[0] == int(np.asarray(w.l).sum()) - n, passed

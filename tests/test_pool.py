@@ -89,7 +89,8 @@ def test_trials_do_not_depend_on_chunk_or_devices(table, scenario):
 def test_default_chunk_follows_the_kernel():
     assert default_chunk(ExploreConfig("nearest")) == 2048
     assert default_chunk(ExploreConfig("nearest-decay")) == 2048     # the window kernel's (cell-wise)
-    assert default_chunk(ExploreConfig("nearest-all")) == 4096
+    assert default_chunk(ExploreConfig("nearest-all")) == 2048        # ... without windows (Cell.proof)
+    assert default_chunk(ExploreConfig("examples/my_reading.py:knn3")) == 4096   # the generic kernel's
     assert default_chunk(ExploreConfig("nearest", policy="edge-oracle")) == 4096
     assert default_chunk(ExploreConfig("nearest"), kernel="generic") == 4096
 

@@ -208,6 +208,16 @@ class Cell(NamedTuple):
     bit for bit, and that this value is the same whatever the owner. The window kernel then also
     keeps log P(U|O) as a map: a touch rewrites its own cell from the cell's values at the grid's
     squared distances below that, and leaves the voxels beyond alone (`engine.kernels.umap`).
+    Under `decay-omega` the promise covers Ω too: at d² ≥ u_far it is 0.5, whatever the owner.
+
+    `u_owner`: a promise that `U` is the owner's U at every d² (`nearest-all`), with `omega`
+    None; log P(U|O) is then a map that a touch sets over its whole cell, as the fill.
+
+    `proof`: False where the window's proof fails at most touches (the score is nearly flat away
+    from ô but for log P(I|O)). The window kernel then skips the windows and takes the argmax
+    over the whole grid at every touch, from maps of log P(U|O) and log P(S|O,T) that each touch
+    updates where it changed them (`engine.kernels.smap`); the cell must keep log P(U|O) as a
+    map (`u_reach`, `u_far` or `u_owner`).
     """
 
     U: Callable
@@ -215,6 +225,8 @@ class Cell(NamedTuple):
     window: bool = True
     u_reach: int | None = None
     u_far: Callable | None = None
+    u_owner: bool = False
+    proof: bool = True
 
 
 def decay_mix(post, d2, sigma, N: int | None = None):
@@ -256,13 +268,14 @@ def _decay_omega_omega(c: CellInputs, params, task):
 #: The built-in readings written cell-wise (`Cell`). `nearest` is the window kernel's own case (U
 #: changes at the touched voxel only), `prior` its other one. Under `nearest-all` and
 #: `decay-omega` the score is flat away from ô but for log P(I|O), and a tile's separate maxima
-#: of U and S overstate its best voxel by 1–2.4 nats: the proof fails at 88 % and 99 % of their
-#: touches on Scenario II, and the generic kernel is faster (docs/performance.md).
+#: of U and S overstate its best voxel by 1–2.4 nats: the proof fails at 88 % and 94 % of their
+#: touches on Scenario II, so the window kernel searches their whole grid (`proof` False;
+#: docs/performance.md).
 CELLS = {
     "nearest-face": Cell(U=_face_u, u_reach=1),
-    "nearest-all": Cell(U=_all_u, window=False),
+    "nearest-all": Cell(U=_all_u, u_owner=True, proof=False),
     "nearest-decay": Cell(U=_decay_u, u_far=_decay_far),
-    "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, window=False, u_far=_decay_far),
+    "decay-omega": Cell(U=_decay_omega_u, omega=_decay_omega_omega, u_far=_decay_far, proof=False),
 }
 
 

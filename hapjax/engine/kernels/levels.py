@@ -106,6 +106,8 @@ class WindowLayout:
     u_reach: int = 0      # log P(U|O) is a map; a touch changes it at d² ≤ u_reach of the touched voxel (`Cell.u_reach`)
     u_cell: object = None  # log P(U|O) is a map; a touch rewrites its cell from this Cell's U (`umap`)
     omega_cell: object = None  # Ω varies over a cell by d², as this Cell's `omega` says (`decay-omega`)
+    u_owner: bool = False  # log P(U|O) is a map; a touch sets its whole cell to its own (`Cell.u_owner`)
+    full: bool = False    # no windows: the whole grid is searched at every touch (`Cell.proof`, `smap`)
 
     @property
     def u_row(self):
@@ -132,14 +134,16 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLay
     two_d = Z == 1
     if list(radii) != sorted(radii):
         raise HapjaxError(f"window radii must increase, got {radii}")
+    cell = cell_of(config.reading)
+    full = cell is not None and not cell.proof
     levels = []
-    for r in radii:
+    for r in () if full else radii:
         levels.append(_window_level(r, shape))
         if levels[-1].d2_out is None:
             break                   # this window always covers the grid: no wider level
-    wide_enough = levels[-1].d2_out is None
+    wide_enough = full or levels[-1].d2_out is None
     # log P(U|O) is kept padded by the widest window's halo, −∞ outside the grid
-    pw = tuple(0 if (two_d and i == 2) else q + 1 for i, q in enumerate(levels[-1].rr))
+    pw = (0, 0, 0) if full else tuple(0 if (two_d and i == 2) else q + 1 for i, q in enumerate(levels[-1].rr))
     Psh = tuple(s + 2 * w for s, w in zip(shape, pw))
 
     def block_geometry(L):
@@ -147,14 +151,18 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLay
         lsz = (L.Wb[0] - 2,) + L.Wb[1:] + ((1,) if two_d else ())
         return dataclasses.replace(L, ext=ext, lsz=lsz, lo=sum(L.st) - L.st[0])
 
-    cell = cell_of(config.reading)
     nearest = config.reading == "nearest" or cell is not None
     omega_cell = cell if cell is not None and cell.omega is not None else None
-    u_reach, u_cell = 0, None
+    u_reach, u_cell, u_owner = 0, None, False
     if cell is not None and cell.u_reach is not None and cell.omega is None:   # U as a map, like `nearest`'s
         u_reach, cell = int(cell.u_reach), None
     elif cell is not None and cell.u_far is not None:
         u_cell, cell = cell, None
+    elif cell is not None and cell.u_owner and cell.omega is None:
+        u_owner, cell = True, None
+    if full and cell is not None:
+        raise HapjaxError(f"reading {config.reading!r}: a cell without a proof must keep log P(U|O) as a map "
+                          "(Cell.u_reach, u_far or u_owner)")
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
@@ -171,7 +179,7 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLay
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
-        u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell)
+        u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell, u_owner=u_owner, full=full)
 
 
 def interior(lay: WindowLayout, LUp):

@@ -50,10 +50,25 @@ def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, j)
     when every trial's u_far is within the window of half-width U_WINDOW, and none is at its
     first touch (which rewrites the initial map everywhere), only that window around v is
     rewritten (`window_cells`); else the whole grid is (`grid_cells`)."""
-    uf = lay.u_cell.u_far(params)                                       # (B,)
-    near = jnp.all(uf <= (U_WINDOW + 1) ** 2) & jnp.all(j > 0)
-    return jax.lax.cond(near, partial(window_cells, lay), partial(grid_cells, lay),
-                        params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
+    return jax.lax.cond(near_touch(lay, params, j), partial(window_cells, lay), partial(grid_cells, lay),
+                        params, nU, v, tv, pv, Ov, Uv, own, LUp, lay.u_cell.u_far(params))
+
+
+def near_touch(lay: WindowLayout, params, j):
+    """() whether a touch of the batch changes the maps only within U_WINDOW of the touched voxel:
+    every trial's u_far (params batched (B,)) is at most (U_WINDOW + 1)² and none is at its
+    first touch (j (B,))."""
+    return jnp.all(lay.u_cell.u_far(params) <= (U_WINDOW + 1) ** 2) & jnp.all(j > 0)
+
+
+def window_of(lay: WindowLayout, xyz):
+    """One trial: the start (3,) of the window of half-width U_WINDOW around voxel xyz, clipped
+    into the grid, its shape, and its voxels' squared distances to xyz (shape, int32)."""
+    shape = lay.shape
+    W = tuple(min(2 * U_WINDOW + 1, q) for q in shape)
+    start = jnp.clip(xyz - U_WINDOW, 0, jnp.asarray(shape, jnp.int32) - jnp.asarray(W, jnp.int32))
+    ax = [(start[i] + jnp.arange(W[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
+    return start, W, ax[0][:, None, None] + ax[1][None, :, None] + ax[2][None, None, :]
 
 
 def _rows(lay: WindowLayout, params, nU, pv, Ov, Uv, R: int, ready):
@@ -77,10 +92,7 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
     at_d2 = jnp.asarray(np.append(np.minimum(lay.at_np[:top + 1], R), R), jnp.int32)
 
     def one(LUp, own, v, tv, row, uf):
-        xyz = unflatten(v, shape)
-        start = jnp.clip(xyz - U_WINDOW, 0, jnp.asarray(shape, jnp.int32) - jnp.asarray(W, jnp.int32))
-        ax = [(start[i] + jnp.arange(W[i], dtype=jnp.int32) - xyz[i]) ** 2 for i in range(3)]
-        d2 = ax[0][:, None, None] + ax[1][None, :, None] + ax[2][None, None, :]
+        start, _, d2 = window_of(lay, unflatten(v, shape))
         mine = jax.lax.dynamic_slice(own.reshape(shape), start, W) == d2 * H + tv
         far = d2.astype(jnp.float32) >= uf
         vals = row[at_d2[jnp.where(far, top + 1, jnp.minimum(d2, top + 1))]]

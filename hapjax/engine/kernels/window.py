@@ -17,8 +17,10 @@ touch, per trial, runs these stages in order (`step`):
    proved go to the next, wider window in a few slots (`refine`), and finally to the full grid
    (`search_full`).
 
-`block_start` makes the tile bounds exact before each scan block. How and why, with the
-profile and the design decisions measured: docs/performance.md.
+`block_start` makes the tile bounds exact before each scan block. Under a reading whose cell has
+no proof (`readings.Cell.proof` False: `nearest-all`, `decay-omega`) there are no windows and no
+bounds: log P(S|O,T) is kept as a map too and stage 4 is the argmax over the whole grid
+(`smap`). How and why, with the profile and the design decisions measured: docs/performance.md.
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     window_layout,
 )
 from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
-from hapjax.engine.kernels.umap import tile_max, touched_cells
+from hapjax.engine.kernels.smap import initial_ls, log_S, refresh, search_all
+from hapjax.engine.kernels.umap import near_touch, tile_max, touched_cells, window_of, write_cell
 from hapjax.model import perception as per
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -98,6 +101,7 @@ class WindowTables:
     nU: jax.Array         # betaln of P(U|O)'s parameters (B,)
     LU_one: jax.Array     # log P(U|O) at U = 1, an unvisited voxel's (B,)
     S_sup: jax.Array      # sup log P(S|O,T) on [0, k/S_BINS] (B, S_BINS + 1)
+    LI_tab: jax.Array     # without windows: log P(I|O) at every offset (B, 2X − 1, 2Y − 1[, 2Z − 1]), z dropped on a one-voxel-thick grid; else empty
 
 
 def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
@@ -120,17 +124,12 @@ def window_tables(lay: WindowLayout, params: ExploreParams) -> WindowTables:
                          qS[0][:, None], qS[1][:, None], log_norm=qS[2][:, None])
     # the full-grid search reads LI_all by d²: through the constant `at` table inside its loop
     # XLA:CPU gathered by a chain of selects (747 µs a trial-touch on the paper's grid)
-    return WindowTables(LI_d2=LI_d2, LI_all=LI_d2[:, lay.at_np], LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
-                        S_sup=S_sup)
-
-
-def log_S(x, q, S_b1):
-    """log P(S|O,T) of x (K, …), q = (a, b, betaln(a, b)) each (K,): by `log_beta_b1` when b = 1
-    for the whole batch. The conditional is also a fusion barrier that keeps the window's Sobel
-    and log-density in kernels of their own (without it: slower, docs/performance.md)."""
-    a_, b_, n_ = (t[:, None] for t in q)
-    return jax.lax.cond(S_b1, lambda x: tar.log_beta_b1(x, a_, b_, n_),
-                        lambda x: tar.log_beta(x, a_, b_, n_), x)
+    LI_all = LI_d2[:, lay.at_np]
+    # the whole-grid search slices it around ô (`smap.search_all`): a gather by d² ran as scalar code
+    g = np.meshgrid(*(np.arange(-(q - 1), q) ** 2 for q in (lay.shape[:2] if lay.two_d else lay.shape)), indexing="ij")
+    offsets = sum(g) if lay.full else np.zeros((0,) * len(g), np.int64)     # each offset's d² (`offsets_sq`)
+    return WindowTables(LI_d2=LI_d2, LI_all=LI_all, LI_sup=LI_sup, LI_wins=LI_wins, qS=qS, nU=nU, LU_one=LU_one,
+                        S_sup=S_sup, LI_tab=LI_all[:, offsets])
 
 
 # ============================================================================ state
@@ -159,6 +158,7 @@ class WindowState:
     post_tv: jax.Array    # cell-wise readings: posterior by first-visit touch, material first (B, N, H'); else (B, N, 0)
     U_tv: jax.Array       # ... its U (B, H') or (B, 0)
     O_tv: jax.Array       # ... its Ω (B, H') or (B, 0)
+    LS: jax.Array         # without windows (`WindowLayout.full`): log P(S|O,T) (B, V); else (B, 0)
 
 
 def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: int) -> WindowState:
@@ -184,6 +184,7 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
         n_full=jnp.zeros((B, max(len(lay.slots), 1)), jnp.int32),
         post_tv=jnp.full((B, N, Hc), 1.0 / N, jnp.float32), U_tv=jnp.ones((B, Hc), jnp.float32),
         O_tv=jnp.full((B, Hc), 0.5, jnp.float32),
+        LS=initial_ls(tables.qS, V if lay.full else 0),
     )
 
 
@@ -200,8 +201,10 @@ def sense(table, scenario, params, keys, j, z, s: WindowState):
     return dataclasses.replace(s, l=l, gamma=gamma, n_cov=n_cov, covered=covered, done=done), ec, ll, active
 
 
-def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
+def update(lay: WindowLayout, task, near, p, nU, v, j, ll, s: WindowState):
     """Stage 2, one trial: the touched voxel's posterior, U, Ω; the fill; the tile bounds.
+    `near` (unbatched, under a `Cell.u_far`): the batch's touches change Ω only near them
+    (`umap.near_touch`).
 
     Returns (state, Ŝ, far): Ŝ a bound on S per tile, flat (n_tiles,); under `lay.u_cell`,
     far = (v's first visit, posterior, Ω and U) for `umap.touched_cells`, else None."""
@@ -216,12 +219,12 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
     loglik = s.loglik.at[tv].set(row)
     xyz = unflatten(v, shape)
     cell, oc = lay.cell, lay.omega_cell
-    own, nmin, LUp, far = s.own, s.nmin, s.LU, None
+    own, nmax, nmin, LUp, far = s.own, s.nmax, s.nmin, s.LU, None
     pv = jnp.exp(lp)
     if cell is None:
         LUv = tar.log_beta(Uv, p.beta_U_a, p.beta_U_b, nU)
-        if not lay.u_reach and lay.u_cell is None:   # else with its reach or cell (`reach_update`, `umap`)
-            LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)
+        if not (lay.u_reach or lay.u_owner) and lay.u_cell is None:   # else with its reach or cell
+            LUp = LUp.at[flat_index(xyz + pwa, lay.Psh)].set(LUv)       # (`reach_update`, `umap`, below)
     else:   # the cell-wise readings keep v's posterior, Ω and U by first visit (`cells.owned`)
         s = dataclasses.replace(s, post_tv=s.post_tv.at[:, tv].set(pv), U_tv=s.U_tv.at[tv].set(Uv),
                                 O_tv=s.O_tv.at[tv].set(Ov))
@@ -229,15 +232,31 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         d2 = sq_dists(lay, xyz)
         new = d2 * H + tv
         own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
+        mine = own == new                             # claimed: nearer, or v's own cell
         if oc is None:
-            fill = jnp.where(own == new, Ov, s.fill)  # claimed: nearer, or v's own cell
-            nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
+            fill = jnp.where(mine, Ov, s.fill)
+            if not lay.full:
+                nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
         else:                                         # Ω varies over the cell: by d²
-            om = oc.omega(at_v(pv, Ov, Uv, d2.reshape(-1).astype(jnp.float32)), p, task)
-            fill = jnp.where(own == new, om.reshape(d2.shape), s.fill)
-            d0 = box_sq_distance(*lay.halos, xyz).astype(jnp.float32)
-            lo, hi = hull(lambda c: oc.omega(c, p, task), d0, pv, Ov, Uv)
-            nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, hi, j == 0, lo)
+            def grid():
+                om = oc.omega(at_v(pv, Ov, Uv, d2.reshape(-1).astype(jnp.float32)), p, task)
+                return jnp.where(mine, om.reshape(d2.shape), s.fill)
+
+            def window():   # Ω at d² ≥ u_far is its value at ∞, the same whatever the owner
+                start, W, d2w = window_of(lay, xyz)
+                om = oc.omega(at_v(pv, Ov, Uv, d2w.reshape(-1).astype(jnp.float32)), p, task).reshape(W)
+                f, m = s.fill.reshape(shape), mine.reshape(shape)
+                old = jax.lax.dynamic_slice(f, start, W)
+                new = jnp.where(jax.lax.dynamic_slice(m, start, W), om, old)
+                return jax.lax.dynamic_update_slice(f, new, start).reshape(s.fill.shape)
+
+            fill = grid() if near is None else jax.lax.cond(near, window, grid)
+            if not lay.full:
+                d0 = box_sq_distance(*lay.halos, xyz).astype(jnp.float32)
+                lo, hi = hull(lambda c: oc.omega(c, p, task), d0, pv, Ov, Uv)
+                nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, hi, j == 0, lo)
+        if lay.u_owner:                               # v's U over its whole cell
+            LUp = write_cell(lay, LUp, mine, jnp.broadcast_to(LUv, mine.shape))
         S_hat = nmax - nmin
         if lay.u_reach:
             LUp, reach_t = reach_update(lay, xyz, tv, own, LUv, LUp)
@@ -247,7 +266,7 @@ def update(lay: WindowLayout, task, p, nU, v, j, ll, s: WindowState):
         fill = s.fill.at[xyz[0], xyz[1] * Z + xyz[2]].set(Ov)
         nmax = raise_tile_max_saliency(s.nmax, fill.reshape(shape), xyz)
         S_hat = nmax
-    if lay.u_cell is not None:
+    if lay.u_cell is not None or lay.full:
         LU_t = s.LU_t
     elif cell is None:
         tsh = jnp.asarray(lay.tsh)
@@ -467,11 +486,22 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
     with jax.named_scope("sense"):
         s, ec, ll, active = sense(table, scenario, params, keys, j, z, s)
     with jax.named_scope("update"):
-        s, S_hat, far = jax.vmap(partial(update, lay, scenario.task))(params, tables.nU, v, j, ll, s)
+        old = s.fill
+        near = None if lay.u_cell is None else near_touch(lay, params, j)
+        s, S_hat, far = jax.vmap(partial(update, lay, scenario.task, near))(params, tables.nU, v, j, ll, s)
         if lay.u_cell is not None:      # the touched cells, then the exact tile maxima
             LU = touched_cells(lay, params, tables.nU, v, *far, s.own, s.LU, j)
-            s = dataclasses.replace(s, LU=LU, LU_t=tile_max(lay, LU).astype(s.LU_t.dtype))
-    nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
+            s = dataclasses.replace(s, LU=LU)
+            if not lay.full:
+                s = dataclasses.replace(s, LU_t=tile_max(lay, LU).astype(s.LU_t.dtype))
+        if lay.full:                    # log P(S|O,T) where the touch changed S
+            s = dataclasses.replace(s, LS=refresh(lay, tables.qS, S_b1, v, old, s.fill, s.LS))
+    if lay.full:
+        with jax.named_scope("search_full"):
+            nxt = search_all(lay, keys, j, v, tables.LI_tab, s.LU, s.LS)
+        passed = (~s.done)[:, None].astype(jnp.int32)
+    else:
+        nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
     s = dataclasses.replace(s, target=nxt, n_full=s.n_full + passed)
     return s, (v, ec, active)
 
@@ -481,7 +511,7 @@ def block_start(lay: WindowLayout, params, tables: WindowTables, s: WindowState)
     and the max ownership key over each tile and its neighbours, and under a cell-wise reading the
     tile max of log P(U|O); under `prior` the tile max of S)."""
     with jax.named_scope("block_start"):
-        return _exact_bounds(lay, params, tables, s)
+        return s if lay.full else _exact_bounds(lay, params, tables, s)
 
 
 def _exact_bounds(lay: WindowLayout, params, tables: WindowTables, s: WindowState) -> WindowState:
