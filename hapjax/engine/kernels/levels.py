@@ -29,6 +29,9 @@ U_FAR_RADII = (8, 14)
 #: over its cell from a row of the cell's values at the grid's U_ROW smallest squared distances
 #: (`umap`); a trial whose u_far lies beyond them has its cell evaluated voxel by voxel.
 U_ROW = 128
+#: ... and where some trial's u_far lies beyond those, a row of the grid's U_ROW_WIDE smallest
+#: (every one on the paper's grid, 1054), so that few voxels are evaluated one by one.
+U_ROW_WIDE = 2048
 #: ... and where every trial's u_far is at most (U_WINDOW + 1)², only the window of this
 #: half-width around the touched voxel is rewritten (σ ≤ 1.33 under `nearest-decay`).
 U_WINDOW = 9
@@ -113,6 +116,11 @@ class WindowLayout:
     def u_row(self):
         """The row's length under `u_cell`: the grid's U_ROW smallest squared distances."""
         return min(U_ROW, len(self.d2_vals))
+
+    @property
+    def u_row_wide(self):
+        """The wide row's length (`U_ROW_WIDE`)."""
+        return min(U_ROW_WIDE, len(self.d2_vals))
 
     @property
     def V(self):

@@ -106,8 +106,19 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
 def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf):
     """`touched_cells` over the whole grid: each touched voxel's cell written from its row and its
     value at ∞, or voxel by voxel where the cell reaches squared distances between the row's last
-    and u_far."""
-    R, H = lay.u_row, lay.horizon
+    and u_far. The row holds the grid's `u_row` smallest squared distances where every trial's
+    u_far lies within them, else its `u_row_wide` smallest (at σ = 4.8 under `decay-omega`, its
+    Table II fit, the voxel-by-voxel path took 80 % of the touch)."""
+    if lay.u_row_wide == lay.u_row:
+        return _grid_cells(lay, lay.u_row, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
+    short = jnp.all(uf <= float(lay.d2_vals[lay.u_row - 1]))
+    return jax.lax.cond(short, partial(_grid_cells, lay, lay.u_row), partial(_grid_cells, lay, lay.u_row_wide),
+                        params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
+
+
+def _grid_cells(lay: WindowLayout, R: int, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf):
+    """`grid_cells` from a row of the grid's R smallest squared distances."""
+    H = lay.horizon
     rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
     d2 = jax.vmap(lambda v: sq_dists(lay, unflatten(v, lay.shape)))(v)          # (B, X, Y·Z)
     mine = own == d2 * H + tv[:, None, None]
@@ -119,6 +130,8 @@ def grid_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf):
     # gathered apart from the write: fused into it the gather ran over the padded map, as scalar code
     vals = _materialize(jnp.take_along_axis(by_d2, at_row, axis=1), v[0] >= 0)
     LUp = jax.vmap(partial(write_cell, lay))(LUp, mine, vals)
+    if R == len(lay.d2_vals):       # the row holds every squared distance on the grid
+        return LUp
     beyond = jnp.any(mine & ~far & (d2 > top), axis=(1, 2))
     return far_update(lay, params, nU, pv, Ov, Uv, d2, mine, LUp, beyond, max(1, lay.B // 8))
 
