@@ -1,6 +1,6 @@
 """Paired throughput and compile time of the fast kernel at two commits, in one run.
 
-    python bench/compare_commits.py OLD_REF NEW_REF [--rounds 3] [--batch 256] [--trials 4096]
+    python bench/compare_commits.py OLD_REF NEW_REF [--rounds 3] [--batch 256] [--trials 4096] [--reading nearest]
 
 Each commit is checked out into a temporary worktree; rounds alternate old, new, old, new, …
 (each measurement a fresh subprocess with the persistent compilation cache off, one XLA
@@ -28,7 +28,7 @@ bp = importlib.import_module(run_batch.__module__).broadcast_params
 B, n, fill = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 tab = hapjax.load_table()
 sc = dataclasses.replace(hapjax.load_scenario("II", tab), name="")
-cfg = ExploreConfig(fill=fill, horizon=100)
+cfg = ExploreConfig(reading=fill, horizon=100)
 p = bp(ExploreParams(), B)
 batches = [trial_keys(0, np.arange(i, i + B)) for i in range(0, n, B)]
 t0 = time.perf_counter()
@@ -50,7 +50,8 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--trials", type=int, default=4096)
-    ap.add_argument("--fill", default="nearest")
+    ap.add_argument("--fill", "--reading", dest="fill", default="nearest",
+                    help="the reading (any built-in name; default nearest)")
     a = ap.parse_args(argv)
     repo = Path(__file__).resolve().parents[1]
     env = dict(os.environ, HAPJAX_CACHE="off", JAX_ENABLE_COMPILATION_CACHE="false")
