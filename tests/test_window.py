@@ -182,7 +182,10 @@ def test_window_with_a_general_beta_S(table, scenarios):
     _same(w, _run(table, sc, keys, cfg, "incremental", params=params), "II, mixed P(S|O,T)")
 
 
-@pytest.mark.parametrize("reading,tie", [("nearest", "random"), ("nearest-decay", "first")])
+# by default the cell-wise case; random ties on the window kernel are test_explore's
+# (test_fast_equals_dense_random_ties_noise), so their case with slots runs under -m slow
+@pytest.mark.parametrize("reading,tie", [pytest.param("nearest", "random", marks=pytest.mark.slow),
+                                         ("nearest-decay", "first")])
 def test_slots_refilled_out_of_step_give_the_dense_trials(table, scenarios, reading, tie):
     """7 trials through 3 slots (`window.trials_window`'s pool), each with parameters of its own
     and a stop rule that ends it at a touch of its own (a horizon of 37, not a multiple of the
