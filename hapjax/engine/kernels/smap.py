@@ -8,9 +8,9 @@ every term of eq:equationMain but log P(I|O) as a map: log P(U|O) (a touch rewri
 and at their neighbours. When every voxel so reached lies in the (2·S_WINDOW + 1)-wide window
 around the touch (clipped into the grid), the Sobel and its log-density are recomputed in that
 window alone (`window_ls`); a trial whose change reaches farther has its whole map recomputed
-(`grid_ls`). The argmax then reads the maps and log P(I|O) by d² over the grid (`search_all`),
-summed in the order `window.search_full` and the generic kernel sum them, so the trials are the
-generic kernel's, touch for touch (tested).
+(`grid_ls`). The argmax then reads the maps and log P(I|O), sliced around ô from a per-trial
+table by offset, over the grid (`search_all`), summed in the order `window.search_full` and the
+generic kernel sum them, so the trials are the generic kernel's, touch for touch (tested).
 """
 
 from __future__ import annotations
