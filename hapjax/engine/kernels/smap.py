@@ -19,13 +19,13 @@ import jax
 import jax.numpy as jnp
 
 from hapjax.engine.kernels.common import _select, unflatten
-from hapjax.engine.kernels.levels import WindowLayout, interior
+from hapjax.engine.kernels.levels import U_WINDOW, WindowLayout
 from hapjax.engine.kernels.pool import k_at_a_time
 from hapjax.model import target as tar
 
 #: Half-width of the window whose S a touch recomputes: a `decay-omega` touch changes Ω only at
 #: d² < u_far ≤ (U_WINDOW + 1)² from it (`umap.window_cells`), and S one voxel beyond.
-S_WINDOW = 10
+S_WINDOW = U_WINDOW + 1
 #: `refresh` recomputes every trial's whole map where more than this share of them need it.
 ALL_AT_ONCE = 0.25
 
@@ -104,12 +104,15 @@ def grid_ls(lay: WindowLayout, q, S_b1, fill):
     return log_S(S, q, S_b1)
 
 
-def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS):
+def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     """log P(S|O,T) (K, V) after a touch at v that turned the fill from `old` into `fill`: the
     window around v recomputed, and the whole map of each trial whose change reaches out of it,
-    K // 8 trials at a time (or every trial at once where more than ALL_AT_ONCE of them do)."""
+    K // 8 trials at a time (or every trial at once where more than ALL_AT_ONCE of them do).
+    `near` (`umap.near_touch`, under a `Cell.u_far`): the fill changed only within U_WINDOW of v,
+    whose neighbours lie in the window, so no trial's change reaches out (not tested again)."""
     K = v.shape[0]
-    far = reaches_out(lay, v, old, fill)
+    far = (reaches_out(lay, v, old, fill) if near is None else
+           jax.lax.cond(near, lambda: jnp.zeros((K,), bool), lambda: reaches_out(lay, v, old, fill)))
     LS = window_ls(lay, q, S_b1, v, fill, LS)
 
     def some(LS, ids):
@@ -134,6 +137,6 @@ def search_all(lay: WindowLayout, keys, j, v, LI_tab, LUp, LS):
         return jax.lax.dynamic_slice(T, tuple(n - 1 - xyz[i] for i, n in enumerate(g)), g).reshape(-1)
 
     LI = jax.vmap(li)(v, LI_tab)
-    LU = LUp if lay.pw == (0, 0, 0) else jax.vmap(lambda m: interior(lay, m).reshape(-1))(LUp)
+    LU = LUp                    # without windows log P(U|O) has no padding (`WindowLayout.pw`)
     score = LI + LU + LS
     return jax.vmap(lambda s, k, j: _select(s, lay.config, k, j))(score, keys, j)

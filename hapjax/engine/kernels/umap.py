@@ -40,17 +40,17 @@ def write_cell(lay: WindowLayout, LUp, mine, vals):
     return jax.lax.dynamic_update_slice(LUp.reshape(lay.Psh), new, lay.pw).reshape(-1)
 
 
-def touched_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, j):
+def touched_cells(lay: WindowLayout, near, params, nU, v, tv, pv, Ov, Uv, own, LUp):
     """Batch level, B trials after their touch at v (first visit tv, posterior pv (B, N), Ω and U
-    Ov, Uv (B,), from `window.update`; ownership keys own (B, X, Y·Z); j (B,) the touch index):
-    each touched voxel's cell written in padded log P(U|O) (B, ·).
+    Ov, Uv (B,), from `window.update`; ownership keys own (B, X, Y·Z); near () from
+    `near_touch`): each touched voxel's cell written in padded log P(U|O) (B, ·).
 
     A touch changes no voxel at d² ≥ u_far from it: such a voxel of the new cell held its former
     owner's value at ∞ (that owner lies no nearer), which is the new owner's (`Cell.u_far`). So
     when every trial's u_far is within the window of half-width U_WINDOW, and none is at its
     first touch (which rewrites the initial map everywhere), only that window around v is
     rewritten (`window_cells`); else the whole grid is (`grid_cells`)."""
-    return jax.lax.cond(near_touch(lay, params, j), partial(window_cells, lay), partial(grid_cells, lay),
+    return jax.lax.cond(near, partial(window_cells, lay), partial(grid_cells, lay),
                         params, nU, v, tv, pv, Ov, Uv, own, LUp, lay.u_cell.u_far(params))
 
 
@@ -84,7 +84,6 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
     U_WINDOW: the window around v (clipped into the grid) rewritten from a row of the d² below
     (U_WINDOW + 1)² and ∞."""
     shape, H = lay.shape, lay.horizon
-    W = tuple(min(2 * U_WINDOW + 1, q) for q in shape)
     top = (U_WINDOW + 1) ** 2 - 1
     R = int(np.searchsorted(lay.d2_vals, top, side="right"))          # the d² ≤ top on the grid
     rows = _rows(lay, params, nU, pv, Ov, Uv, R, v[0] >= 0)
@@ -92,7 +91,7 @@ def window_cells(lay: WindowLayout, params, nU, v, tv, pv, Ov, Uv, own, LUp, uf)
     at_d2 = jnp.asarray(np.append(np.minimum(lay.at_np[:top + 1], R), R), jnp.int32)
 
     def one(LUp, own, v, tv, row, uf):
-        start, _, d2 = window_of(lay, unflatten(v, shape))
+        start, W, d2 = window_of(lay, unflatten(v, shape))
         mine = jax.lax.dynamic_slice(own.reshape(shape), start, W) == d2 * H + tv
         far = d2.astype(jnp.float32) >= uf
         vals = row[at_d2[jnp.where(far, top + 1, jnp.minimum(d2, top + 1))]]

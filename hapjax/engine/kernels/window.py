@@ -490,12 +490,12 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
         near = None if lay.u_cell is None else near_touch(lay, params, j)
         s, S_hat, far = jax.vmap(partial(update, lay, scenario.task, near))(params, tables.nU, v, j, ll, s)
         if lay.u_cell is not None:      # the touched cells, then the exact tile maxima
-            LU = touched_cells(lay, params, tables.nU, v, *far, s.own, s.LU, j)
+            LU = touched_cells(lay, near, params, tables.nU, v, *far, s.own, s.LU)
             s = dataclasses.replace(s, LU=LU)
             if not lay.full:
                 s = dataclasses.replace(s, LU_t=tile_max(lay, LU).astype(s.LU_t.dtype))
         if lay.full:                    # log P(S|O,T) where the touch changed S
-            s = dataclasses.replace(s, LS=refresh(lay, tables.qS, S_b1, v, old, s.fill, s.LS))
+            s = dataclasses.replace(s, LS=refresh(lay, tables.qS, S_b1, v, old, s.fill, s.LS, near))
     if lay.full:
         with jax.named_scope("search_full"):
             nxt = search_all(lay, keys, j, v, tables.LI_tab, s.LU, s.LS)
