@@ -23,35 +23,60 @@ os.environ.setdefault("JAX_PLATFORMS", "cpu")
 # cores, and two Eigen pools of all the cores each would fight over them
 if os.environ.get("PYTEST_XDIST_WORKER") and "xla_cpu_multi_thread_eigen" not in os.environ["XLA_FLAGS"]:
     os.environ["XLA_FLAGS"] += " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-# no persistent compilation cache in tests (the CLI enables one by default): hermetic runs
-os.environ.setdefault("HAPJAX_CACHE", "off")
+# The session's caches, in one new empty folder removed at the end (hermetic): JAX's persistent
+# compilation cache and hapjax's executable cache (`hapjax.engine.cache`, $HAPJAX_CACHE/executables;
+# keyed by a digest of hapjax's sources, so an edited kernel never loads a stale program). Under
+# pytest-xdist (`-n 2`) the workers inherit the controller's folder through the environment, and so
+# do the command-line runs in subprocesses: a kernel one process compiled, another loads, without
+# tracing it again. The process that made the folder removes it.
+_XLA_CACHE = os.environ.get("HAPJAX_TEST_XLA_CACHE")
+if not _XLA_CACHE:
+    _XLA_CACHE = os.environ["HAPJAX_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
+    atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
+os.environ.setdefault("HAPJAX_CACHE", _XLA_CACHE)
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", _XLA_CACHE)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", False)
 
-# One persistent XLA compilation cache for this session only (a new empty folder, removed at
-# the end: still hermetic). Each test module's in-memory JAX caches are cleared when it ends
-# (`_fresh_jax_caches`), so that compiled kernels do not pile up in memory over the whole
-# suite; a later module that needs the same program (same HLO) then loads it from this folder
-# instead of compiling it again.
-# Under pytest-xdist (`-n 2`) the workers inherit the controller's folder through the
-# environment, so a kernel one worker compiled is loaded by the other; the process that made the
-# folder removes it.
-_XLA_CACHE = os.environ.get("HAPJAX_TEST_XLA_CACHE")
-if not _XLA_CACHE:
-    _XLA_CACHE = os.environ["HAPJAX_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="hapjax-tests-xla-")
-    atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
-jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
-# every program, however small (the small ones — keys, folds, one-op helpers — are compiled again in
-# every module and in both workers: 1,981 XLA compiles in a profiled run)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+# Each test module's in-memory caches (JAX's, the executables hapjax keeps for the process) are
+# cleared when it ends (`_fresh_jax_caches`), so that compiled kernels do not pile up in memory over
+# the whole suite; a later module that needs the same kernel loads it from the session's folder.
+def _session_cache():
+    jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
+    # every program, however small (the small ones — keys, folds, one-op helpers — are compiled
+    # again in every module and in both workers: 1,981 XLA compiles in a profiled run); the
+    # command line's runs in this process set 0.5 s, as they do for a user
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+
+
+_session_cache()
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _fresh_jax_caches():
+    _session_cache()
     yield
     jax.clear_caches()
+    from hapjax.engine import cache
+
+    cache._MEMORY.clear()
+
+#: The test files that take longest (worker seconds, `HAPJAX_TEST_COMPILES`), run first: under
+#: `--dist loadfile` each file goes whole to the next free worker (pyproject's `addopts` keep the
+#: collection's order), so the last files to start are short ones and the workers finish
+#: together. A file not named here runs after these, in the usual order.
+HEAVY_FIRST = ("test_readings.py", "test_window.py", "test_explore.py", "test_sweep.py", "test_fit.py",
+               "test_reproduce.py", "test_policies.py", "test_target.py", "test_edges.py", "test_study.py",
+               "test_perception.py", "test_pool.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))     # stable: a file keeps its order
+
 
 _EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace",
            "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",

@@ -160,15 +160,17 @@ def test_study_file_design_key(tmp_path, capsys):
 def test_scattered_design_compiles_once_per_static_group(tmp_path):
     import numpy as np
 
+    from hapjax.engine import cache as executables
     from hapjax.engine import kernels as explore
 
-    explore.run_batch.clear_cache()       # then one entry per trace of the kernel
+    explore.run_batch.clear_cache()       # then one entry per trace of the kernel (executable cache off)
     rng = np.random.default_rng(0)
     rows = [(float(a), float(b), 12) for a, b in zip(rng.uniform(0, 1, 20), rng.uniform(4.5, 18, 20))]
     spec = sweep.make_spec("explore", 1, design=(["noise", "beta", "max_touches"], rows),
                            scenarios=["I", "II"])
     assert spec.design is not None
-    out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)   # the other sweeps' batch shape
+    with executables.off():
+        out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)   # the other sweeps' batch shape
     assert explore.run_batch._cache_size() == 1   # two same-shape scenario groups, every value traced
     res = list(csv.DictReader(open(out / "results.csv")))
     assert len(res) == 40 and float(res[21]["beta"]) == pytest.approx(rows[1][1])

@@ -15,6 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from hapjax.engine import cache as executables
 from hapjax.engine import classify
 from hapjax.engine import kernels as explore
 from hapjax.errors import HapjaxError
@@ -213,7 +214,8 @@ def test_wilson():
 
 def test_hundred_value_sweep_compiles_once(tmp_path):
     # the kernel's own jit cache, emptied: the sweep adds one entry per trace (its program comes
-    # from the session's XLA cache when another small sweep of this shape compiled it first)
+    # from the session's XLA cache when another small sweep of this shape compiled it first);
+    # hapjax's executable cache off, so that the kernel is traced here
     explore.run_batch.clear_cache()
     # two scenarios of the same shape: two groups, still one compile
     spec = sweep.make_spec("explore", 1, [("noise", "0:1:100"), ("max_touches", "12")],
@@ -221,7 +223,8 @@ def test_hundred_value_sweep_compiles_once(tmp_path):
     # chunks of 4: the batch shape (and compiled kernel) of the other small sweeps
     plan = sweep.plan_sweep(spec, chunk=4)
     assert plan.n_settings == 200 and len(plan.groups) == 2 and len(plan.chunks) == 50
-    out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)
+    with executables.off():
+        out = sweep.run_sweep(spec, tmp_path / "s", chunk=4, quiet=True)
     assert explore.run_batch._cache_size() == 1
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert len(rows) == 200 and rows[99]["noise"] == "1.0" and rows[100]["scenario"] == "II"

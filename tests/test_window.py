@@ -20,6 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from jax.scipy.special import betaln
 
+from hapjax.engine import cache as executables
 from hapjax.engine import kernels as ex
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
@@ -39,17 +40,18 @@ def table():
 
 @pytest.fixture(scope="module")
 def scenarios(table):
-    return {n: dataclasses.replace(sc, name="kw") for n, sc in builtin_scenarios(table).items()}
+    # unnamed, as `simulate` passes them: a batch of test_explore's shape and config is one kernel
+    return {n: dataclasses.replace(sc, name="") for n, sc in builtin_scenarios(table).items()}
 
 
 def _run(table, sc, keys, config, kernel, radii=None, params=None):
     """Traces of a batch (default parameters unless given: one compile per config either way).
-    Without `radii`, the jitted `run_batch` itself, so that a batch of test_explore's shape and
-    config loads its compiled kernel."""
+    Without `radii`, through hapjax's executable cache (`hapjax.engine.cache.run_batch`, what
+    `simulate` calls), so that a batch of test_explore's shape and config loads its kernel."""
     if params is None:
         params = ex.broadcast_params(ExploreParams(max_touches=H), keys.shape[0])
     if radii is None:
-        return ex.run_batch(table, sc, params, keys, config, True, kernel)
+        return executables.run_batch(table, sc, params, keys, config, True, kernel)
     return _window_jit(table, sc, params, keys, config, radii)
 
 
@@ -83,7 +85,9 @@ def test_window_equals_incremental(table, scenarios, fill, tie):
         assert w.n_full.shape == (B, 2)
 
 
-@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
+# under -m slow: the default run has the tiny windows on a 3-D grid (below)
+@pytest.mark.slow
+@pytest.mark.parametrize("fill", ["nearest", "prior"])
 def test_tiny_windows_go_through_every_level(table, scenarios, fill):
     """Windows of half-width 1 and 2 prove few touches: most go on to the second window and to
     the full grid, through both the gathered slots and the whole-batch branch. The trials stay
@@ -150,21 +154,44 @@ def test_block_saliency_is_the_map_saliency():
         np.testing.assert_array_equal(blk, full)
 
 
-@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
+def _grid_3d():
+    x, y, z = np.meshgrid(np.arange(9), np.arange(11), np.arange(5), indexing="ij")
+    m = np.where(x + 0.5 * y + 0.8 * z < 8.5, 7, 9)          # silicone | wood, a slanted plane
+    return make_scenario(m, (4, 1, 2), (7, 9), name="w3d")
+
+
+# under -m slow: the default run has the tiny windows on this grid (below)
+@pytest.mark.slow
+@pytest.mark.parametrize("fill", ["nearest", "prior"])
 def test_window_on_a_3d_grid(table, fill):
     """A 9×11×5 grid (a 3-D block per window, the z halo, tiles along z): the windowed kernel's
     trials are the dense kernel's; the first window does not cover the grid,
     so the proof and the wider level are exercised. (This test found log P(I|O) = NaN at the
     largest distance of this grid under vmap: ‖v − ô‖/d_max rounded to 1 + 1 ulp; `inhibition`
     now clips d to [0, 1].)"""
-    x, y, z = np.meshgrid(np.arange(9), np.arange(11), np.arange(5), indexing="ij")
-    m = np.where(x + 0.5 * y + 0.8 * z < 8.5, 7, 9)          # silicone | wood, a slanted plane
-    sc = make_scenario(m, (4, 1, 2), (7, 9), name="w3d")
+    sc = _grid_3d()
     cfg = ExploreConfig(fill=fill, horizon=30)
     keys = ex.trial_keys(11, np.arange(B3D))
     params = ex.broadcast_params(ExploreParams(max_touches=30), B3D)
     w = _run(table, sc, keys, cfg, "fast", params=params)
     _same(w, _run(table, sc, keys, cfg, "dense", params=params), f"3-D/{fill}")
+    assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
+
+
+def test_tiny_windows_on_a_3d_grid_go_through_every_level(table):
+    """The two tests above in one (one compile of each kernel): windows of half-width 1 and 2 on
+    the 3-D grid (3-D blocks, the z halo, tiles along z) prove few touches, so most go on to the
+    second window and to the full grid. The trials are the dense kernel's."""
+    sc = _grid_3d()
+    cfg = ExploreConfig(horizon=30)
+    keys = ex.trial_keys(11, np.arange(B3D))
+    params = ex.broadcast_params(ExploreParams(max_touches=30), B3D)
+    w = _run(table, sc, keys, cfg, "fast", radii=(1, 2), params=params)
+    _same(w, _run(table, sc, keys, cfg, "dense", params=params), "3-D radii (1, 2)")
+    passed = np.asarray(w.n_full).sum(axis=0)
+    touches = int(np.sum(w.l))
+    assert passed[0] > touches // 8, (passed, touches)     # the first window often not proved
+    assert passed[1] > 0, passed                            # some reach the full grid
     assert np.all(np.asarray(w.path)[np.asarray(w.active, bool)] < sc.materials.size)
 
 
@@ -199,10 +226,10 @@ def test_slots_refilled_out_of_step_give_the_dense_trials(table, scenarios, read
         stop_coverage=f32(np.linspace(0.3, 0.95, n)), beta_U_a=f32(np.linspace(3.0, 5.0, n)),
         beta=f32(np.linspace(6.0, 12.0, n)), u_sigma=f32(np.linspace(0.8, 2.0, n)))
     sc = scenarios["I"]
-    w = ex.run_batch(table, sc, params, keys, cfg, True, "fast", None, 3)
+    w = executables.run_batch(table, sc, params, keys, cfg, True, "fast", None, 3)
     l = np.asarray(w.l)
     assert len(set(l.tolist())) > 2 and l.min() < h        # the slots refill out of step
-    _same(w, ex.run_batch(table, sc, params, keys, cfg, True, "dense"), f"{reading}, 3 slots")
+    _same(w, executables.run_batch(table, sc, params, keys, cfg, True, "dense"), f"{reading}, 3 slots")
 
 
 def test_flat_saliency_is_the_padded_saliency():

@@ -17,7 +17,8 @@ run over several JAX processes, or a key that misses, take the ordinary path: tr
 (then stored, when allowed). A file that cannot be read or loaded is ignored and rewritten.
 
 Folder: `$HAPJAX_CACHE/executables` (default `$XDG_CACHE_HOME/hapjax/executables`, i.e.
-`~/.cache/hapjax/executables`); `HAPJAX_CACHE=off` turns this cache off (the test suite does).
+`~/.cache/hapjax/executables`); `HAPJAX_CACHE=off` turns this cache off (the test suite keeps one
+folder for its session: tests/conftest.py).
 Loading a file runs code from it (pickle): the folder is the user's own, like JAX's cache.
 """
 
