@@ -92,7 +92,9 @@ def assert_same_trials(fast, dense, n, what):
         assert bool(fast.covered[i]) == bool(dense.covered[i]), (what, i)
 
 
-@pytest.mark.parametrize("fill", FILLS)
+# 'prior' against the dense kernel under -m slow: by default its trials are replayed against the
+# NumPy reference (below), and the window kernel meets the dense kernel under 'nearest'
+@pytest.mark.parametrize("fill", ["nearest", pytest.param("prior", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("name", NAMES)
 def test_fast_equals_dense(runs, name, fill):
     fast = runs.get(name, fill, "fast")

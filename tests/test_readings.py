@@ -70,10 +70,11 @@ AGREE = [r if r == "nearest-face" else pytest.param(r, marks=pytest.mark.slow) f
 
 @pytest.mark.parametrize("reading", AGREE)
 def test_generic_equals_dense(runs, reading):
-    """The generic kernel's incremental bookkeeping (nearest visited voxel, path, posteriors)
-    gives the dense kernel's trials, which recompute every input from the evidence."""
-    # the generic run of B trials is the one the replay tests use (one compile per reading, not
-    # two); its first two trials are checked against the dense kernel's
+    """The kernel a reading runs on (the window kernel for the built-in cell-wise readings, the
+    generic kernel for a user's) and its bookkeeping (nearest visited voxel, path, posteriors)
+    give the dense kernel's trials, which recompute every input from the evidence."""
+    # the run of B trials is the one the replay tests use (one compile per reading, not two); its
+    # first two trials are checked against the dense kernel's
     fast, dense = runs("III", reading), runs("III", reading, kernel="dense", trials=2)
     assert_same_trials(fast, dense, 2, f"III/{reading}")
 
@@ -127,6 +128,7 @@ CLIPPED_U = ExploreParams(alpha=1.00858, beta=17.7998, beta_I_a=0.309277, beta_I
                           beta_U_b=9.16723, beta_S_a=25.1035, beta_S_b=1.65484, stop_coverage=0.997537)
 
 
+@pytest.mark.slow   # a regression of one tie (the default run replays nearest-face's trials)
 def test_face_reading_keeps_exact_ties_of_the_generic_kernel(runs, scenarios, table):
     """Under `nearest-face` the window kernel writes log P(U|O) of the touched voxel and of its
     face neighbours as one value, so their exact ties break by index as the generic kernel's do
