@@ -22,6 +22,7 @@ from jax.scipy.special import betaln
 
 from hapjax.engine import cache as executables
 from hapjax.engine import kernels as ex
+from hapjax.engine.kernels.levels import window_layout
 from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
 from hapjax.model.materials import default_table
@@ -214,11 +215,12 @@ def test_window_with_a_general_beta_S(table, scenarios):
 @pytest.mark.parametrize("reading,tie", [pytest.param("nearest", "random", marks=pytest.mark.slow),
                                          ("nearest-decay", "first")])
 def test_slots_refilled_out_of_step_give_the_dense_trials(table, scenarios, reading, tie):
-    """7 trials through 3 slots (`window.trials_window`'s pool), each with parameters of its own
+    """12 trials through 9 slots (`window.trials_window`'s pool), each with parameters of its own
     and a stop rule that ends it at a touch of its own (a horizon of 37, not a multiple of the
     block): a slot takes the next trial's tables, key and touch index, so every trial is the one
-    the dense kernel runs on its own, touch for touch (random ties read the touch index)."""
-    n, h = 7, 37
+    the dense kernel runs on its own, touch for touch (random ties read the touch index). Nine
+    slots are more than `levels.SMALL_BATCH`: the wider levels refine K at a time as well."""
+    n, h = 12, 37
     cfg = ExploreConfig(reading, tie=tie, horizon=h)
     keys = ex.trial_keys(5, np.arange(n))
     f32 = partial(jnp.asarray, dtype=jnp.float32)
@@ -226,10 +228,11 @@ def test_slots_refilled_out_of_step_give_the_dense_trials(table, scenarios, read
         stop_coverage=f32(np.linspace(0.3, 0.95, n)), beta_U_a=f32(np.linspace(3.0, 5.0, n)),
         beta=f32(np.linspace(6.0, 12.0, n)), u_sigma=f32(np.linspace(0.8, 2.0, n)))
     sc = scenarios["I"]
-    w = executables.run_batch(table, sc, params, keys, cfg, True, "fast", None, 3)
+    assert window_layout(sc.shape, cfg, 9).slots[0] < 9                     # the K-at-a-time copy
+    w = executables.run_batch(table, sc, params, keys, cfg, True, "fast", None, 9)
     l = np.asarray(w.l)
     assert len(set(l.tolist())) > 2 and l.min() < h        # the slots refill out of step
-    _same(w, executables.run_batch(table, sc, params, keys, cfg, True, "dense"), f"{reading}, 3 slots")
+    _same(w, executables.run_batch(table, sc, params, keys, cfg, True, "dense"), f"{reading}, 9 slots")
 
 
 def test_flat_saliency_is_the_padded_saliency():

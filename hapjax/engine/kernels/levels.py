@@ -35,6 +35,10 @@ U_ROW_WIDE = 2048
 #: ... and where every trial's u_far is at most (U_WINDOW + 1)², only the window of this
 #: half-width around the touched voxel is rewritten (σ ≤ 1.33 under `nearest-decay`).
 U_WINDOW = 9
+#: Batches of at most this many trials (per device) refine every trial at once at each wider
+#: level (`window.refine`), without the K-at-a-time copy of that level's search: at such sizes
+#: the copy saves little work and costs compile time (docs/performance.md).
+SMALL_BATCH = 8
 
 
 @dataclass(frozen=True)
@@ -174,7 +178,8 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLay
     # slots of the wider levels: fewer and fewer trials get that far (B/16 for `nearest`, where
     # 2 % of touches pass the first level; B/8 for `prior`, where a third do)
     n_more = len(levels) - 1 + (0 if wide_enough else 1)
-    slots = tuple(min(B, max(2, B // ((16 if nearest else 8) * 4**i))) for i in range(n_more))
+    slots = tuple(B if B <= SMALL_BATCH else min(B, max(2, B // ((16 if nearest else 8) * 4**i)))
+                  for i in range(n_more))
     # log P(I|O) is tabled at the squared distances that occur on the grid: `at[k]` is the index
     # of the smallest one ≥ k (k's own where k occurs; else the suffix max from there is the sup
     # over distances ≥ k)
