@@ -62,7 +62,7 @@ def _fresh_jax_caches():
     jax.clear_caches()
     from hapjax.engine import cache
 
-    cache._MEMORY.clear()
+    cache.clear_memory()
 
 #: The test files that take longest (worker seconds, `HAPJAX_TEST_COMPILES`), run first: under
 #: `--dist loadfile` each file goes whole to the next free worker (pyproject's `addopts` keep the

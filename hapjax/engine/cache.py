@@ -59,6 +59,12 @@ def off():
         _OFF[0] -= 1
 
 
+def clear_memory() -> None:
+    """Forget the executables this process keeps in memory (the files stay): a later run loads
+    its kernel from disk again. What `jax.clear_caches()` is to JAX's own caches."""
+    _MEMORY.clear()
+
+
 def cache_root() -> Path | None:
     """$HAPJAX_CACHE, else $XDG_CACHE_HOME/hapjax (~/.cache/hapjax); None when HAPJAX_CACHE=off."""
     if _OFF[0]:

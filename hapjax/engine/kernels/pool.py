@@ -63,6 +63,19 @@ def k_at_a_time(todo, K, fn, carry):
     return jax.lax.while_loop(lambda c: jnp.any(c[1]), body, (carry, todo))[0]
 
 
+#: `k_or_all` runs the whole batch at once where more than this share of it is to do: K at a
+#: time, the loop's steps cost more than the entries that needed none (at fitted parameters two
+#: touches in three can reach the full grid; docs/performance.md).
+ALL_AT_ONCE = 0.25
+
+
+def k_or_all(todo, K, some, every, carry):
+    """`every(carry)` where more than ALL_AT_ONCE of `todo` (B,) is true, else
+    `k_at_a_time(todo, K, some, carry)`: the batch at once, or its true entries K at a time."""
+    return jax.lax.cond(jnp.sum(todo) > ALL_AT_ONCE * todo.shape[0], every,
+                        lambda c: k_at_a_time(todo, K, some, c), carry)
+
+
 def run_pool(step: Callable, load: Callable, result: Callable, init, n: int, slots: int, horizon: int,
              trace: bool = False, block_start: Callable | None = None, block_inputs: Callable | None = None):
     """Run trials 0 … n−1 through `slots` slots, BLOCK touches between refills.

@@ -20,14 +20,12 @@ import jax.numpy as jnp
 
 from hapjax.engine.kernels.common import _select, unflatten
 from hapjax.engine.kernels.levels import U_WINDOW, WindowLayout
-from hapjax.engine.kernels.pool import k_at_a_time
+from hapjax.engine.kernels.pool import k_or_all
 from hapjax.model import target as tar
 
 #: Half-width of the window whose S a touch recomputes: a `decay-omega` touch changes Ω only at
 #: d² < u_far ≤ (U_WINDOW + 1)² from it (`umap.window_cells`), and S one voxel beyond.
 S_WINDOW = U_WINDOW + 1
-#: `refresh` recomputes every trial's whole map where more than this share of them need it.
-ALL_AT_ONCE = 0.25
 
 
 def log_S(x, q, S_b1):
@@ -107,7 +105,8 @@ def grid_ls(lay: WindowLayout, q, S_b1, fill):
 def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     """log P(S|O,T) (K, V) after a touch at v that turned the fill from `old` into `fill`: the
     window around v recomputed, and the whole map of each trial whose change reaches out of it,
-    K // 8 trials at a time (or every trial at once where more than ALL_AT_ONCE of them do).
+    K // 8 trials at a time (or every trial at once where more than `pool.ALL_AT_ONCE` of
+    them do: `pool.k_or_all`).
     `near` (`umap.near_touch`, under a `Cell.u_far`): the fill changed only within U_WINDOW of v,
     whose neighbours lie in the window, so no trial's change reaches out (not tested again)."""
     K = v.shape[0]
@@ -122,8 +121,7 @@ def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     def every(LS):
         return jnp.where(far[:, None], grid_ls(lay, q, S_b1, fill), LS)
 
-    return jax.lax.cond(jnp.sum(far) > ALL_AT_ONCE * K, every,
-                        lambda LS: k_at_a_time(far, max(1, K // 8), some, LS), LS)
+    return k_or_all(far, max(1, K // 8), some, every, LS)
 
 
 def search_all(lay: WindowLayout, keys, j, v, LI_tab, LUp, LS):

@@ -67,7 +67,7 @@ from hapjax.engine.kernels.levels import (  # noqa: F401
     sq_dists,
     window_layout,
 )
-from hapjax.engine.kernels.pool import k_at_a_time, param_table, put, run_pool
+from hapjax.engine.kernels.pool import k_at_a_time, k_or_all, param_table, put, run_pool
 from hapjax.engine.kernels.smap import initial_ls, log_S, refresh, search_all
 from hapjax.engine.kernels.umap import near_touch, tile_max, touched_cells, window_of, write_cell
 from hapjax.model import perception as per
@@ -410,15 +410,9 @@ def search_full(lay: WindowLayout, q, key, j, LI, LU, S):
     return _select(score, lay.config, key, j), jnp.bool_(True)
 
 
-#: `refine` runs every trial of the batch at once where more than this share of them is bad:
-#: K at a time, the loop's steps cost more than the trials that needed none (at fitted
-#: parameters two touches in three can reach the full grid; docs/performance.md).
-ALL_AT_ONCE = 0.25
-
-
 def refine(fn, args, nxt, bad, K):
     """Re-select the `bad` trials with `fn` (batched over its args), K at a time in slots, or
-    all B at once where more than ALL_AT_ONCE of them are bad.
+    all B at once where more than `pool.ALL_AT_ONCE` of them are bad (`pool.k_or_all`).
 
     Returns the new targets and which of them `fn` did not prove either. A loop over slot
     batches (none when no trial is bad) keeps one compiled copy of `fn` per batch size.
@@ -428,15 +422,14 @@ def refine(fn, args, nxt, bad, K):
         got, ok = fn(*jax.tree_util.tree_map(lambda x: jnp.take(x, ids, axis=0, mode="clip"), args))
         return nxt.at[ids].set(got, mode="drop"), still.at[ids].set(~ok, mode="drop")
 
-    def every(bad):
+    def every(c):
         got, ok = fn(*args)
-        return jnp.where(bad, got, nxt), bad & ~ok
+        return jnp.where(bad, got, c[0]), bad & ~ok
 
-    B = bad.shape[0]
-    if K >= B:
-        return every(bad)
-    return jax.lax.cond(jnp.sum(bad) > ALL_AT_ONCE * B, every,
-                        lambda bad: k_at_a_time(bad, K, some, (nxt, jnp.zeros_like(bad))), bad)
+    init = (nxt, jnp.zeros_like(bad))
+    if K >= bad.shape[0]:
+        return every(init)
+    return k_or_all(bad, K, some, every, init)
 
 
 def cell_args(lay: WindowLayout, params, tables: WindowTables, s: WindowState):
