@@ -45,6 +45,8 @@ def main(argv=None):
     ap.add_argument("--scenario", default="II")
     ap.add_argument("--params", default=None, help="a parameter file (its traced values; default: the paper's)")
     ap.add_argument("--out", default="results/bench")
+    ap.add_argument("--top", type=int, default=12, help="how many of the largest kernels to list")
+    ap.add_argument("--hlo", default=None, help="also write the compiled HLO text to this file")
     a = ap.parse_args(argv)
 
     import dataclasses
@@ -64,6 +66,8 @@ def main(argv=None):
     keys = [trial_keys(0, np.arange(i * a.batch, (i + 1) * a.batch)) for i in range(a.batches)]
     compiled = run_batch.lower(tab, sc, p, keys[0], cfg, False, "fast", None).compile()
     hlo = compiled.as_text()
+    if a.hlo:
+        Path(a.hlo).write_text(hlo)
     meta = {}
     for m in re.finditer(r"^\s*(?:ROOT )?%?([\w.\-]+) = [^\n]*?metadata=\{op_name=\"([^\"]*)\"", hlo, re.M):
         meta[m.group(1)] = m.group(2)
@@ -104,9 +108,11 @@ def main(argv=None):
     for s, ns in sorted(by_stage.items(), key=lambda kv: -kv[1]):
         lines.append(f"| {s} | {us(ns):.3f} | {100 * ns / total:.0f} % |")
     lines += ["", "The largest kernels:", "", "| kernel | stage | µs per trial-touch | op |", "|---|---|---:|---|"]
-    for k, ns in per_kernel.most_common(12):
+    for k, ns in per_kernel.most_common(a.top):
         op = meta[k].split("/")[-1]
         lines.append(f"| `{k}` | {stage_of(meta[k])} | {us(ns):.3f} | `{op}` |")
+    if a.top > 12:      # the ops' whole scope, for finding a kernel in the code
+        lines += ["", "Their scopes:", ""] + [f"- `{k}`: `{meta[k]}`" for k, _ in per_kernel.most_common(a.top)]
     text = "\n".join(lines) + "\n"
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -153,6 +153,24 @@ def test_saliency_random(shape):
         assert got.min() >= 0.0 and got.max() <= 1.0 + 1e-6
 
 
+@pytest.mark.parametrize("shape", [(30, 60), (1, 1), (1, 7), (6, 1), (2, 2), (5, 9)])
+def test_saliency_of_rows_is_the_padded_sobel_bit_for_bit(shape):
+    """A one-voxel-thick grid's S from its flat rows (`saliency_of_rows`, what `saliency` runs)
+    equals the edge-padded 2-D Sobel in every bit, alone and under vmap: the kernels' argmax ties
+    rely on S being the same bits in every layout. Ω on its 2⁻²⁰ grid (as `omega` rounds it) and
+    arbitrary floats."""
+    rng = np.random.default_rng(11)
+    for grid in (True, False):
+        om = rng.random((3,) + shape).astype(np.float32)
+        if grid:
+            om = np.round(om * tar.OMEGA_GRID) / tar.OMEGA_GRID
+        padded = jax.vmap(lambda m: tar.saliency_of_padded(tar._edge_pad(m, 2), 2))(jnp.asarray(om))
+        rows = jax.vmap(tar.saliency_of_rows)(jnp.asarray(om))
+        alone = tar.saliency(jnp.asarray(om[1])[:, :, None])[:, :, 0]
+        assert np.array_equal(np.asarray(rows), np.asarray(padded))
+        assert np.array_equal(np.asarray(alone), np.asarray(padded[1]))
+
+
 def test_saliency_step_edges():
     """A unit step along each axis reaches S = 1 at the edge, 0 far from it, on a 3-D grid."""
     for ax in range(3):

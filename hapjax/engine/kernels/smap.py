@@ -5,10 +5,11 @@ Their score is nearly flat away from ô but for log P(I|O), so the window's best
 the tile bounds; searching windows first costs more than it saves. The window kernel then keeps
 every term of eq:equationMain but log P(I|O) as a map: log P(U|O) (a touch rewrites its cell,
 `umap` or the fill's pass) and log P(S|O,T) here. A touch changes S only where the fill changed
-and at their neighbours. When every voxel so reached lies in the (2·S_WINDOW + 1)-wide window
-around the touch (clipped into the grid), the Sobel and its log-density are recomputed in that
-window alone (`window_ls`); a trial whose change reaches farther has its whole map recomputed
-(`grid_ls`). The argmax then reads the maps and log P(I|O), sliced around ô from a per-trial
+and at their neighbours. Under a `Cell.u_far` (`decay-omega`), when every voxel so reached lies
+in the (2·S_WINDOW + 1)-wide window around the touch (clipped into the grid), the Sobel and its
+log-density are recomputed in that window alone (`window_ls`); a trial whose change reaches
+farther has its whole map recomputed (`grid_ls`). A cell without that promise (`nearest-all`,
+whose cell can be half the grid) has its whole map recomputed at every touch. The argmax then reads the maps and log P(I|O), sliced around ô from a per-trial
 table by offset, over the grid (`search_all`), summed in the order `window.search_full` and the
 generic kernel sum them, so the trials are the generic kernel's, touch for touch (tested).
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from hapjax.engine.kernels.common import _select, unflatten
+from hapjax.engine.kernels.common import _materialize, _select, unflatten
 from hapjax.engine.kernels.levels import U_WINDOW, WindowLayout
 from hapjax.engine.kernels.pool import k_or_all
 from hapjax.model import target as tar
@@ -108,7 +109,12 @@ def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     K // 8 trials at a time (or every trial at once where more than `pool.ALL_AT_ONCE` of
     them do: `pool.k_or_all`).
     `near` (`umap.near_touch`, under a `Cell.u_far`): the fill changed only within U_WINDOW of v,
-    whose neighbours lie in the window, so no trial's change reaches out (not tested again)."""
+    whose neighbours lie in the window, so no trial's change reaches out (not tested again).
+    Without `near` (no `Cell.u_far`: `nearest-all`) every trial's whole map is recomputed: its
+    changes left the window at most touches, and the window, the test and the whole map for those
+    cost more than the whole map alone (docs/performance.md)."""
+    if near is None:
+        return grid_ls(lay, q, S_b1, fill)
     K = v.shape[0]
     far = (reaches_out(lay, v, old, fill) if near is None else
            jax.lax.cond(near, lambda: jnp.zeros((K,), bool), lambda: reaches_out(lay, v, old, fill)))
@@ -124,10 +130,13 @@ def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     return k_or_all(far, max(1, K // 8), some, every, LS)
 
 
-def search_all(lay: WindowLayout, keys, j, v, LI_tab, LUp, LS):
+def search_all(lay: WindowLayout, keys, j, v, LI_tab, LUp, LS, li_apart: bool = False):
     """The next target of K trials: the argmax over the whole grid of log P(I|O) (sliced around
     ô = v from its table by offset, LI_tab (K, 2X − 1, 2Y − 1[, 2Z − 1])) + log P(U|O) + log P(S|O,T),
-    from the maps; LU padded (`WindowLayout.Psh`)."""
+    from the maps; LU padded (`WindowLayout.Psh`). `li_apart`: the slices of log P(I|O) in a
+    buffer of their own before the sum (`common._materialize`), where the score's fusion then runs
+    faster: with log P(S|O,T) made over the whole grid at every touch (`nearest-all`), not with
+    its windows (`decay-omega`; docs/performance.md)."""
     g = _grid(lay)
 
     def li(v, T):     # entry u of the slice holds offset u − v (`common._window_at`)
@@ -135,6 +144,8 @@ def search_all(lay: WindowLayout, keys, j, v, LI_tab, LUp, LS):
         return jax.lax.dynamic_slice(T, tuple(n - 1 - xyz[i] for i, n in enumerate(g)), g).reshape(-1)
 
     LI = jax.vmap(li)(v, LI_tab)
+    if li_apart:
+        LI = _materialize(LI, v[0] >= 0)
     LU = LUp                    # without windows log P(U|O) has no padding (`WindowLayout.pw`)
     score = LI + LU + LS
     return jax.vmap(lambda s, k, j: _select(s, lay.config, k, j))(score, keys, j)

@@ -491,7 +491,7 @@ def step(lay: WindowLayout, table, scenario, params, tables: WindowTables, S_b1,
             s = dataclasses.replace(s, LS=refresh(lay, tables.qS, S_b1, v, old, s.fill, s.LS, near))
     if lay.full:
         with jax.named_scope("search_full"):
-            nxt = search_all(lay, keys, j, v, tables.LI_tab, s.LU, s.LS)
+            nxt = search_all(lay, keys, j, v, tables.LI_tab, s.LU, s.LS, li_apart=lay.u_cell is None)
         passed = (~s.done)[:, None].astype(jnp.int32)
     else:
         nxt, passed = select(lay, tables, S_b1, params, keys, j, s, S_hat)
