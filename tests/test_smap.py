@@ -56,9 +56,11 @@ def test_refresh_gives_the_whole_grids_map(shape, b):
     """After `refresh`, log P(S|O,T) equals `grid_ls` of the new fill everywhere: on the paper's
     grid, on one narrower than the window (the window covers it) and on a 3-D grid that it covers
     along y and z only, with P(S|O,T)'s
-    b = 1 shortcut and without. Changes that reach out of the window take the whole-grid path."""
-    lay = window_layout(shape, ExploreConfig(reading="nearest-all"), K)
-    assert lay.full and not lay.levels
+    b = 1 shortcut and without. Changes that reach out of the window take the whole-grid path.
+    The layout is `decay-omega`'s, at a touch not known to stay near (`near` False): `nearest-all`
+    recomputes the whole map at every touch (`test_row_padded_fill_gives_the_same_map`)."""
+    lay = window_layout(shape, ExploreConfig(reading="decay-omega"), K)
+    assert lay.full and not lay.levels and not lay.fill_rows
     a = jnp.full((K,), 3.0, jnp.float32)
     q = (a, jnp.full((K,), b, jnp.float32), jax.scipy.special.betaln(a, jnp.full((K,), b, jnp.float32)))
     S_b1 = jnp.bool_(b == 1.0)
@@ -67,7 +69,7 @@ def test_refresh_gives_the_whole_grids_map(shape, b):
     # of its own that can differ from the compiled one in the last bit
     @jax.jit
     def run(q, S_b1, v, old, new):
-        got = smap.refresh(lay, q, S_b1, v, old, new, smap.grid_ls(lay, q, S_b1, old))
+        got = smap.refresh(lay, q, S_b1, v, old, new, smap.grid_ls(lay, q, S_b1, old), jnp.bool_(False))
         return got, smap.grid_ls(lay, q, S_b1, new), smap.reaches_out(lay, v, old, new)
 
     got, want, far = (np.asarray(a) for a in run(q, S_b1, v, old, new))
@@ -75,6 +77,32 @@ def test_refresh_gives_the_whole_grids_map(shape, b):
     assert not far[: K // 3].any()
     if min(shape[:2]) > 2 * smap.S_WINDOW + 2:     # the window and its halo do not cover the grid
         assert far[K // 3:].all()
+
+
+@pytest.mark.parametrize("shape", [(30, 60, 1), (7, 5, 1), (1, 6, 1)])
+def test_row_padded_fill_gives_the_same_map(shape):
+    """`nearest-all` keeps its fill as `target.pad_rows` lays it out (`fill_rows`), and the fill's
+    pass writes it from the mask laid out the same way: its whole-grid log P(S|O,T) equals that of
+    the plain fill (`decay-omega`'s layout) in every bit, and a masked write of the padded fill is
+    the padded masked write."""
+    from hapjax.model import target as tar
+
+    rows = window_layout(shape, ExploreConfig(reading="nearest-all"), K)
+    plain = window_layout(shape, ExploreConfig(reading="decay-omega"), K)
+    assert rows.fill_rows and not plain.fill_rows
+    a = jnp.full((K,), 3.0, jnp.float32)
+    b = jnp.full((K,), 1.5, jnp.float32)
+    q = (a, b, jax.scipy.special.betaln(a, b))
+    old, new, _ = _fills(shape, seed=5)
+    Y = shape[1]
+    pad = jax.vmap(lambda f: tar.pad_rows(f.reshape(-1), Y))
+    mask = jnp.asarray(np.random.default_rng(6).random(old.shape) < 0.3)
+    run = jax.jit(lambda q, o, n, m: (smap.grid_ls(rows, q, jnp.bool_(False), pad(n)),
+                                      smap.grid_ls(plain, q, jnp.bool_(False), n),
+                                      jnp.where(pad(m), 0.25, pad(o)), pad(jnp.where(m, 0.25, o))))
+    got, want, written, padded = (np.asarray(x) for x in run(q, old, new, mask))
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(written, padded)
 
 
 def test_a_cell_searched_whole_keeps_its_u_as_a_map(monkeypatch):

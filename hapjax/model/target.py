@@ -178,20 +178,30 @@ def saliency_of_rows(omega_map):
     """S (eq:ssDetermination) of a one-voxel-thick grid (X, Y), given without its z axis.
 
     The same sums as `saliency_of_padded(_edge_pad(·, 2), 2)` (bitwise equal), on the map's flat
-    rows: the edge rows are replicated by one concatenation of whole rows, and the replicated
-    columns by a select of the voxel itself where a shift along the row would wrap into the next
-    row. XLA:CPU emitted the two-axis edge pad as concatenations in scalar code; this layout keeps
-    every pass a vectorised slice of the minor axis (a 30 × 60 map: 2.2× faster).
+    rows: the edge rows are replicated by one concatenation of whole rows (`pad_rows`), and the
+    replicated columns by a select of the voxel itself where a shift along the row would wrap
+    into the next row (`saliency_of_padded_rows`). XLA:CPU emitted the two-axis edge pad as
+    concatenations in scalar code; this layout keeps every pass a vectorised slice of the minor
+    axis (a 30 × 60 map: 2.2× faster).
     """
     X, Y = omega_map.shape[:2]
     flat = omega_map.reshape((X * Y,) + omega_map.shape[2:])
-    # [one spare voxel] row 0, rows 0 … X − 1, row X − 1 [one spare voxel]: the spare voxels are
-    # read only where the column select below replaces them
-    padded = jnp.concatenate([flat[:1], flat[:Y], flat, flat[-Y:], flat[-1:]], axis=0)
+    return saliency_of_padded_rows(pad_rows(flat, Y), X, Y).reshape(omega_map.shape)
+
+
+def pad_rows(flat, Y: int):
+    """A one-voxel-thick grid's flat rows (X·Y, …) as `saliency_of_padded_rows` reads them: one
+    spare voxel, row 0, rows 0 … X − 1, row X − 1, one spare voxel (the spare voxels are the first
+    and last voxel, read only where the column select replaces them)."""
+    return jnp.concatenate([flat[:1], flat[:Y], flat, flat[-Y:], flat[-1:]], axis=0)
+
+
+def saliency_of_padded_rows(padded, X: int, Y: int):
+    """S (X·Y, …) of an X × Y grid from its rows as `pad_rows` lays them out ((X + 2)·Y + 2, …)."""
     col = np.arange(X * Y) % Y
     first, last = jnp.asarray(col == 0), jnp.asarray(col == Y - 1)
-    if flat.ndim > 1:
-        first, last = (c.reshape((-1,) + (1,) * (flat.ndim - 1)) for c in (first, last))
+    if padded.ndim > 1:
+        first, last = (c.reshape((-1,) + (1,) * (padded.ndim - 1)) for c in (first, last))
 
     def taps(out, ax):
         n = out.shape[0]
@@ -200,7 +210,7 @@ def saliency_of_rows(omega_map):
         lo, mid, hi = out[:-2], out[1:-1], out[2:]
         return jnp.where(first, mid, lo), mid, jnp.where(last, mid, hi)
 
-    return _sobel_max(padded, 2, taps).reshape(omega_map.shape)
+    return _sobel_max(padded, 2, taps)
 
 
 def saliency_of_padded(padded, n_spatial=3):

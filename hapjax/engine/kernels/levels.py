@@ -115,6 +115,7 @@ class WindowLayout:
     omega_cell: object = None  # Ω varies over a cell by d², as this Cell's `omega` says (`decay-omega`)
     u_owner: bool = False  # log P(U|O) is a map; a touch sets its whole cell to its own (`Cell.u_owner`)
     full: bool = False    # no windows: the whole grid is searched at every touch (`Cell.proof`, `smap`)
+    fill_rows: bool = False   # the fill as `target.pad_rows` lays it out (`nearest-all`: `smap.grid_ls`)
 
     @property
     def u_row(self):
@@ -192,7 +193,8 @@ def window_layout(shape, config: ExploreConfig, B: int, radii=None) -> WindowLay
         tsh=_tile_shape(shape), T=T, Tq=tile_axes(shape)[1], tiles=(tlo, thi), halos=(nlo, nhi),
         levels=tuple(block_geometry(L) for L in levels), wide_enough=wide_enough, pw=pw, Psh=Psh,
         YZ=Y * Z, d2_vals=d2_vals, at_np=at_np, at=jnp.asarray(at_np, jnp.int32), slots=slots,
-        u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell, u_owner=u_owner, full=full)
+        u_reach=u_reach, u_cell=u_cell, omega_cell=omega_cell, u_owner=u_owner, full=full,
+        fill_rows=full and two_d and u_cell is None and omega_cell is None)
 
 
 def interior(lay: WindowLayout, LUp):

@@ -98,7 +98,11 @@ def window_ls(lay: WindowLayout, q, S_b1, v, fill, LS):
 
 
 def grid_ls(lay: WindowLayout, q, S_b1, fill):
-    """(K, V) log P(S|O,T) over the whole grid of each trial's fill (K, X, Y·Z)."""
+    """(K, V) log P(S|O,T) over the whole grid of each trial's fill (K, X, Y·Z), or under
+    `lay.fill_rows` (K, (X + 2)·Y + 2) as `target.pad_rows` lays it out (no pad to make)."""
+    if lay.fill_rows:
+        S = jax.vmap(lambda f: tar.saliency_of_padded_rows(f, *lay.shape[:2]))(fill)
+        return log_S(S, q, S_b1)
     S = jax.vmap(lambda f: tar.saliency(f.reshape(lay.shape)).reshape(-1))(fill)
     return log_S(S, q, S_b1)
 

@@ -145,7 +145,7 @@ class WindowState:
     nmax: jax.Array       # nearest: bound on max Ω over tile + neighbours; prior: on max S (B, *Tq)
     nmin: jax.Array       # nearest: bound on min Ω over tile + neighbours (B, *Tq)
     nkey: jax.Array       # nearest: max ownership key over tile + neighbours at the block start
-    fill: jax.Array       # Ω as the saliency reads it (B, X, Y·Z)
+    fill: jax.Array       # Ω as the saliency reads it (B, X, Y·Z), or (`fill_shape`) row-padded
     own: jax.Array        # ownership key d²·H + first-visit touch of each voxel (B, X, Y·Z)
     tfirst: jax.Array     # first-visit touch of each voxel (B, V)
     covered: jax.Array    # benchmark voxels covered, padded grid (B, X+2, Y+2, Z+2)
@@ -161,6 +161,14 @@ class WindowState:
     LS: jax.Array         # without windows (`WindowLayout.full`): log P(S|O,T) (B, V); else (B, 0)
 
 
+def fill_shape(lay: WindowLayout) -> tuple:
+    """One trial's fill: (X, Y·Z) rows, or under `lay.fill_rows` the flat rows of `target.pad_rows`
+    (its edge rows replicated, a spare voxel at each end), which the fill's pass keeps so
+    (`update`) and `smap.grid_ls` reads without a pad."""
+    X, Y = lay.shape[:2]
+    return ((X + 2) * Y + 2,) if lay.fill_rows else (X, lay.YZ)
+
+
 def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: int) -> WindowState:
     X, Y, Z = lay.shape
     B, H, V, Tq = lay.B, lay.horizon, lay.V, lay.Tq
@@ -174,7 +182,7 @@ def init_state(lay: WindowLayout, scenario: Scenario, tables: WindowTables, N: i
         LU_t=jnp.broadcast_to(tables.LU_one.reshape((B,) + (1,) * len(Tq)), (B,) + Tq).astype(jnp.float32),
         nmax=jnp.full((B,) + Tq, 0.5, jnp.float32), nmin=jnp.full((B,) + Tq, 0.5, jnp.float32),
         nkey=jnp.full((B,) + Tq, big, jnp.int32),
-        fill=jnp.full((B, X, lay.YZ), 0.5, jnp.float32),
+        fill=jnp.full((B,) + fill_shape(lay), 0.5, jnp.float32),
         own=jnp.full((B, X, lay.YZ), big, jnp.int32),
         tfirst=jnp.full((B, V), big, jnp.int32),
         covered=jnp.zeros((B,) + tuple(s + 2 for s in lay.shape), bool),
@@ -234,7 +242,8 @@ def update(lay: WindowLayout, task, near, p, nU, v, j, ll, s: WindowState):
         own = jnp.minimum(own, new)                   # d²·H + first visit: the smallest owns
         mine = own == new                             # claimed: nearer, or v's own cell
         if oc is None:
-            fill = jnp.where(mine, Ov, s.fill)
+            # under `fill_rows` the mask laid out as the fill is (`target.pad_rows`)
+            fill = jnp.where(tar.pad_rows(mine.reshape(-1), shape[1]) if lay.fill_rows else mine, Ov, s.fill)
             if not lay.full:
                 nmax, nmin = widen_tile_bounds(s.nmax, nmin, s.nkey, *lay.halos, xyz, tv, H, Ov, j == 0)
         else:                                         # Ω varies over the cell: by d²
