@@ -182,7 +182,7 @@ def saliency_of_rows(omega_map):
     replicated columns by a select of the voxel itself where a shift along the row would wrap
     into the next row (`saliency_of_padded_rows`). XLA:CPU emitted the two-axis edge pad as
     concatenations in scalar code; this layout keeps every pass a vectorised slice of the minor
-    axis (a 30 × 60 map: 2.2× faster).
+    axis (docs/performance.md).
     """
     X, Y = omega_map.shape[:2]
     flat = omega_map.reshape((X * Y,) + omega_map.shape[2:])
