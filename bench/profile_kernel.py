@@ -25,6 +25,9 @@ from pathlib import Path
 os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_xprof_traceme=true").strip()
 os.environ.setdefault("HAPJAX_CACHE", "off")
 
+#: kernels PROFILE.md lists by default; with more (`--top`) it also lists their whole scopes
+TOP = 12
+
 STAGES = ("sense", "update", "tile_bound", "search_window", "refine", "search_full", "block_start", "setup")
 
 
@@ -45,7 +48,7 @@ def main(argv=None):
     ap.add_argument("--scenario", default="II")
     ap.add_argument("--params", default=None, help="a parameter file (its traced values; default: the paper's)")
     ap.add_argument("--out", default="results/bench")
-    ap.add_argument("--top", type=int, default=12, help="how many of the largest kernels to list")
+    ap.add_argument("--top", type=int, default=TOP, help="how many of the largest kernels to list")
     ap.add_argument("--hlo", default=None, help="also write the compiled HLO text to this file")
     a = ap.parse_args(argv)
 
@@ -111,7 +114,7 @@ def main(argv=None):
     for k, ns in per_kernel.most_common(a.top):
         op = meta[k].split("/")[-1]
         lines.append(f"| `{k}` | {stage_of(meta[k])} | {us(ns):.3f} | `{op}` |")
-    if a.top > 12:      # the ops' whole scope, for finding a kernel in the code
+    if a.top > TOP:     # the ops' whole scope, for finding a kernel in the code
         lines += ["", "Their scopes:", ""] + [f"- `{k}`: `{meta[k]}`" for k, _ in per_kernel.most_common(a.top)]
     text = "\n".join(lines) + "\n"
     out = Path(a.out)

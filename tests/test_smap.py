@@ -13,6 +13,7 @@ from hapjax.engine.kernels import smap
 from hapjax.engine.kernels.levels import window_layout
 from hapjax.errors import HapjaxError
 from hapjax.model import readings as rd
+from hapjax.model import target as tar
 from hapjax.model.config import ExploreConfig
 from hapjax.model.target import OMEGA_GRID
 
@@ -85,8 +86,6 @@ def test_row_padded_fill_gives_the_same_map(shape):
     pass writes it from the mask laid out the same way: its whole-grid log P(S|O,T) equals that of
     the plain fill (`decay-omega`'s layout) in every bit, and a masked write of the padded fill is
     the padded masked write."""
-    from hapjax.model import target as tar
-
     rows = window_layout(shape, ExploreConfig(reading="nearest-all"), K)
     plain = window_layout(shape, ExploreConfig(reading="decay-omega"), K)
     assert rows.fill_rows and not plain.fill_rows

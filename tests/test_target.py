@@ -156,7 +156,8 @@ def test_saliency_random(shape):
 @pytest.mark.parametrize("shape", [(30, 60), (1, 1), (1, 7), (6, 1), (2, 2), (5, 9)])
 def test_saliency_of_rows_is_the_padded_sobel_bit_for_bit(shape):
     """A one-voxel-thick grid's S from its flat rows (`saliency_of_rows`, what `saliency` runs)
-    equals the edge-padded 2-D Sobel in every bit, alone and under vmap: the kernels' argmax ties
+    equals the edge-padded 2-D Sobel in every bit, alone, under vmap and with the batch on the
+    minor axis: the kernels' argmax ties
     rely on S being the same bits in every layout. Ω on its 2⁻²⁰ grid (as `omega` rounds it) and
     arbitrary floats."""
     rng = np.random.default_rng(11)
@@ -167,8 +168,10 @@ def test_saliency_of_rows_is_the_padded_sobel_bit_for_bit(shape):
         padded = jax.vmap(lambda m: tar.saliency_of_padded(tar._edge_pad(m, 2), 2))(jnp.asarray(om))
         rows = jax.vmap(tar.saliency_of_rows)(jnp.asarray(om))
         alone = tar.saliency(jnp.asarray(om[1])[:, :, None])[:, :, 0]
+        minor = tar.saliency(jnp.asarray(np.moveaxis(om, 0, -1))[:, :, None])[:, :, 0]   # (X, Y, 1, B)
         assert np.array_equal(np.asarray(rows), np.asarray(padded))
         assert np.array_equal(np.asarray(alone), np.asarray(padded[1]))
+        assert np.array_equal(np.moveaxis(np.asarray(minor), -1, 0), np.asarray(padded))
 
 
 def test_saliency_step_edges():

@@ -168,14 +168,12 @@ def saliency(omega_map):
       S with the shape of omega_map.
     """
     if omega_map.shape[2] == 1:
-        if omega_map.ndim == 3:
-            return saliency_of_rows(omega_map[:, :, 0])[:, :, None]
-        return saliency_of_padded(_edge_pad(omega_map[:, :, 0], 2), 2)[:, :, None]
+        return saliency_of_rows(omega_map[:, :, 0])[:, :, None]
     return saliency_of_padded(_edge_pad(omega_map, 3), 3)
 
 
 def saliency_of_rows(omega_map):
-    """S (eq:ssDetermination) of a one-voxel-thick grid (X, Y), given without its z axis.
+    """S (eq:ssDetermination) of a one-voxel-thick grid (X, Y[, B]), given without its z axis.
 
     The same sums as `saliency_of_padded(_edge_pad(·, 2), 2)` (bitwise equal), on the map's flat
     rows: the edge rows are replicated by one concatenation of whole rows (`pad_rows`), and the

@@ -9,9 +9,10 @@ and at their neighbours. Under a `Cell.u_far` (`decay-omega`), when every voxel 
 in the (2·S_WINDOW + 1)-wide window around the touch (clipped into the grid), the Sobel and its
 log-density are recomputed in that window alone (`window_ls`); a trial whose change reaches
 farther has its whole map recomputed (`grid_ls`). A cell without that promise (`nearest-all`,
-whose cell can be half the grid) has its whole map recomputed at every touch. The argmax then reads the maps and log P(I|O), sliced around ô from a per-trial
-table by offset, over the grid (`search_all`), summed in the order `window.search_full` and the
-generic kernel sum them, so the trials are the generic kernel's, touch for touch (tested).
+whose cell can be half the grid) has its whole map recomputed at every touch. The argmax then
+reads the maps and log P(I|O), sliced around ô from a per-trial table by offset, over the grid
+(`search_all`), summed in the order `window.search_full` and the generic kernel sum them, so the
+trials are the generic kernel's, touch for touch (tested).
 """
 
 from __future__ import annotations
@@ -120,8 +121,7 @@ def refresh(lay: WindowLayout, q, S_b1, v, old, fill, LS, near=None):
     if near is None:
         return grid_ls(lay, q, S_b1, fill)
     K = v.shape[0]
-    far = (reaches_out(lay, v, old, fill) if near is None else
-           jax.lax.cond(near, lambda: jnp.zeros((K,), bool), lambda: reaches_out(lay, v, old, fill)))
+    far = jax.lax.cond(near, lambda: jnp.zeros((K,), bool), lambda: reaches_out(lay, v, old, fill))
     LS = window_ls(lay, q, S_b1, v, fill, LS)
 
     def some(LS, ids):
